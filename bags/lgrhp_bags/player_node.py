@@ -1,0 +1,95 @@
+"""Replaying a bag like ``ros2 bag play``: the original timing scaled by a rate factor,
+optionally only some topics. Topics recorded as latched are republished latched.
+
+As a node: parameters ``bag`` (path), ``rate`` (1.0), ``topics`` (list, empty = all),
+``start_delay_s`` (1.0, lets subscribers discover the publishers first).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from lgrhp_bags.msgdefs import UnknownMessageTypeError, message_class
+from lgrhp_bags.reader import BagReader
+
+
+def _is_latched(qos_yaml: str) -> bool:
+    # rclpy's DurabilityPolicy.TRANSIENT_LOCAL == 1
+    return "durability: 1" in qos_yaml or "durability: transient_local" in qos_yaml
+
+
+def play(node, bag: Path, rate: float = 1.0, topics: list[str] | None = None,
+         start_delay_s: float = 1.0, log=print) -> int:
+    """Republish ``bag`` through ``node``; returns the number of messages published."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    if rate <= 0:
+        raise ValueError(f"rate must be > 0, got {rate}")
+    reader = BagReader(bag)
+    publishers = {}
+    messages = list(reader.messages(topics=topics or None))
+    if reader.truncated:
+        log(f"warning: {reader.path} is truncated ({reader.truncation_error}); playing its complete chunks")
+    for m in messages:
+        if m.topic in publishers:
+            continue
+        try:
+            cls = message_class(m.type_name)
+        except UnknownMessageTypeError as exc:
+            log(f"skipping topic {m.topic}: {exc}")
+            publishers[m.topic] = None
+            continue
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if _is_latched(m.qos_yaml) else DurabilityPolicy.VOLATILE)
+        publishers[m.topic] = node.create_publisher(cls, m.topic, qos)
+    messages.sort(key=lambda m: m.log_time_ns)
+    end = time.monotonic() + start_delay_s
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    sent = 0
+    if not messages:
+        return 0
+    t0_bag, t0_wall = messages[0].log_time_ns, time.monotonic()
+    for m in messages:
+        pub = publishers.get(m.topic)
+        if pub is None:
+            continue
+        due = t0_wall + (m.log_time_ns - t0_bag) / 1e9 / rate
+        while (wait := due - time.monotonic()) > 0:
+            rclpy.spin_once(node, timeout_sec=min(wait, 0.05))
+        pub.publish(m.data)
+        sent += 1
+    return sent
+
+
+def make_player():
+    from rclpy.node import Node
+
+    class Player(Node):
+        def __init__(self) -> None:
+            super().__init__("bag_player")
+            self.bag = Path(self.declare_parameter("bag", "").value)
+            self.rate = float(self.declare_parameter("rate", 1.0).value)
+            self.topics = list(self.declare_parameter("topics", [""]).value)
+            self.start_delay_s = float(self.declare_parameter("start_delay_s", 1.0).value)
+
+    return Player()
+
+
+def main() -> None:
+    import rclpy
+
+    rclpy.init(args=sys.argv)
+    node = make_player()
+    try:
+        sent = play(node, node.bag, node.rate, [t for t in node.topics if t], node.start_delay_s,
+                    log=node.get_logger().info)
+        node.get_logger().info(f"played {sent} messages from {node.bag}")
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

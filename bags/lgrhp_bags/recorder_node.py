@@ -1,0 +1,98 @@
+"""The recorder node: records every topic of the graph into one bag per run.
+
+Topics are discovered at run time (every ``discovery_period_s``), custom types included;
+messages are stored as received (serialized CDR, no decode). QoS follows the publishers:
+a topic whose publishers are all transient-local (latched) is subscribed transient-local,
+one with a best-effort publisher best-effort. A topic whose type cannot be resolved is
+logged once and skipped; the recorder keeps running.
+
+Parameters: ``output_dir`` (default ``bags``), ``bag_name`` (default ``run_<UTC time>``),
+``discovery_period_s`` (0.5), ``flush_period_s`` (1.0), ``chunk_size_bytes`` (262144).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from lgrhp_bags.msgdefs import UnknownMessageTypeError, full_definition, message_class
+from lgrhp_bags.writer import BagWriter
+
+
+def qos_yaml(profile) -> str:
+    """A QoS profile as rosbag2 writes ``offered_qos_profiles`` (a YAML list of one)."""
+    return (
+        f"- history: {int(profile.history)}\n  depth: {int(profile.depth)}\n"
+        f"  reliability: {int(profile.reliability)}\n  durability: {int(profile.durability)}\n"
+        "  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n"
+        "  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n"
+        f"  liveliness: {int(profile.liveliness)}\n"
+        "  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n"
+        "  avoid_ros_namespace_conventions: false\n"
+    )
+
+
+def make_recorder():
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    class Recorder(Node):
+        def __init__(self) -> None:
+            super().__init__("recorder")
+            out = Path(self.declare_parameter("output_dir", "bags").value)
+            name = self.declare_parameter("bag_name", "").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
+            period = float(self.declare_parameter("discovery_period_s", 0.5).value)
+            flush = float(self.declare_parameter("flush_period_s", 1.0).value)
+            chunk = int(self.declare_parameter("chunk_size_bytes", 256 * 1024).value)
+            self.writer = BagWriter(out / name, chunk_size_bytes=chunk)
+            self._subs = {}
+            self._rejected: set[str] = set()
+            self._qos_types = (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+            self.get_logger().info(f"recording into {self.writer.folder}")
+            self.discover()
+            self.create_timer(period, self.discover)
+            self.create_timer(flush, self.writer.flush)
+
+        def _qos_for(self, topic: str):
+            durability_t, history_t, profile_t, reliability_t = self._qos_types
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                return None
+            latched = all(p.qos_profile.durability == durability_t.TRANSIENT_LOCAL for p in pubs)
+            best_effort = any(p.qos_profile.reliability == reliability_t.BEST_EFFORT for p in pubs)
+            return profile_t(
+                history=history_t.KEEP_LAST, depth=1000,
+                reliability=reliability_t.BEST_EFFORT if best_effort else reliability_t.RELIABLE,
+                durability=durability_t.TRANSIENT_LOCAL if latched else durability_t.VOLATILE)
+
+        def discover(self) -> None:
+            for topic, types in self.get_topic_names_and_types():
+                if topic in self._subs or topic in self._rejected:
+                    continue
+                type_name = types[0]
+                try:
+                    cls = message_class(type_name)
+                    definition = full_definition(type_name)
+                except UnknownMessageTypeError as exc:
+                    self.get_logger().error(f"not recording topic {topic}: {exc}")
+                    self._rejected.add(topic)
+                    continue
+                qos = self._qos_for(topic)
+                if qos is None:
+                    continue  # only subscribers so far: wait for a publisher to learn its QoS
+                self.writer.add_topic(topic, type_name, qos_yaml(qos), definition)
+                self._subs[topic] = self.create_subscription(
+                    cls, topic, lambda data, t=topic: self.writer.write(t, data), qos, raw=True)
+                self.get_logger().info(f"recording {topic} [{type_name}]")
+
+        def close(self) -> None:
+            folder = self.writer.close()
+            print(f"bag written: {folder}", file=sys.stderr, flush=True)
+
+    return Recorder()
+
+
+def main() -> None:
+    from lgrhp_core.ros_runtime import run_node
+
+    sys.exit(run_node(make_recorder))

@@ -1,0 +1,67 @@
+"""The ROS 2 environment of a run: loopback-only discovery, a domain id of the run's own.
+
+Nothing here imports ROS: it prepares environments for processes that do.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+# Fast DDS supports domain ids up to 232; we lease ids from this range so that concurrent
+# runs and tests on one machine never share a domain.
+DOMAIN_ID_RANGE = range(1, 200)
+
+
+class DomainIdLease:
+    """Holds an exclusive, machine-wide lease on a ROS domain id (an flock'ed file) until
+    released or the process exits. Use as a context manager or call ``release()``."""
+
+    def __init__(self, preferred: int | None = None) -> None:
+        lock_dir = Path(tempfile.gettempdir()) / "lgrhp-domain-ids"
+        lock_dir.mkdir(exist_ok=True)
+        candidates = list(DOMAIN_ID_RANGE)
+        start = (os.getpid() * 7919) % len(candidates)
+        candidates = candidates[start:] + candidates[:start]
+        if preferred is not None:
+            candidates = [preferred]
+        for domain_id in candidates:
+            fd = os.open(lock_dir / f"{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                continue
+            self.domain_id, self._fd = domain_id, fd
+            return
+        raise RuntimeError(f"no free ROS domain id among {candidates[0]}..{candidates[-1]}")
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> "DomainIdLease":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def ros_environment(domain_id: int, log_dir: str | Path, base: dict[str, str] | None = None) -> dict[str, str]:
+    """An environment for ROS processes of one run: loopback-only DDS, its own domain id and
+    log folder, the project's environment prefix on the ament index."""
+    env = dict(os.environ if base is None else base)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_LOG_DIR"] = str(log_dir)
+    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
+    env.pop("ROS_STATIC_PEERS", None)
+    prefix = sys.prefix
+    paths = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if prefix not in paths:
+        env["AMENT_PREFIX_PATH"] = os.pathsep.join([prefix, *paths])
+    env["PYTHONUNBUFFERED"] = "1"
+    return env

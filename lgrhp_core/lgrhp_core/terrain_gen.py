@@ -1,0 +1,90 @@
+"""Seeded generators of the terrain families of DESIGN.md.
+
+Two columns of patches (left y in [0, W], right y in [-W, 0]), each patch L long in x.
+Patch k of a column is centred at x = k L; the start patches (k = 0) are flat, every other
+patch is tilted about a random horizontal axis by a slope drawn from the family's range,
+its plane passing through its centre at z = 0. Feet alternate, left first: step 2j-1 puts
+the left foot on left patch j, step 2j the right foot on right patch j.
+
+- flat: all patches flat.
+- CS1: moderate slopes, 5-12 deg.
+- CS2: moderate slopes with one large 17-25 deg slope at a step drawn from large_slope_step.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import load_config
+from lgrhp_core.terrain import ContactSurface, Terrain
+
+FAMILIES = ("flat", "CS1", "CS2")
+
+# Extra patches beyond the last step so that a 3-step prediction horizon always has surfaces.
+PREDICTION_MARGIN_STEPS = 4
+
+
+def tilted_patch(centre_xy: tuple[float, float], length_m: float, width_m: float,
+                 slope_rad: float, axis_angle_rad: float, surface_id: int) -> ContactSurface:
+    """A patch whose projection is the axis-aligned rectangle around ``centre_xy``, tilted by
+    ``slope_rad`` about the horizontal axis at angle ``axis_angle_rad`` from x, through its
+    centre at z = 0. Vertices: rear-right, front-right, front-left, rear-left."""
+    cx, cy = centre_xy
+    axis = np.array([np.cos(axis_angle_rad), np.sin(axis_angle_rad), 0.0])
+    # Rodrigues: rotate e_z about axis by slope
+    ez = np.array([0.0, 0.0, 1.0])
+    n = ez * np.cos(slope_rad) + np.cross(axis, ez) * np.sin(slope_rad) + axis * (axis @ ez) * (1 - np.cos(slope_rad))
+    hx, hy = length_m / 2, width_m / 2
+    xy = np.array([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy], [cx - hx, cy + hy]])
+    z = -(n[0] * (xy[:, 0] - cx) + n[1] * (xy[:, 1] - cy)) / n[2]
+    return ContactSurface(np.column_stack([xy, z]), surface_id)
+
+
+def generate_terrain(family: str, seed: int, num_steps: int | None = None,
+                     com_height_m: float = 0.8) -> Terrain:
+    """A seeded terrain of ``family`` ('flat', 'CS1', 'CS2') with ``num_steps`` steps (the
+    family's default when None). The goal is ``goal_distance_m`` ahead at ``com_height_m``."""
+    cfg = load_config()["terrain"]
+    if family not in cfg["families"]:
+        raise ValueError(f"unknown terrain family {family!r}; known: {', '.join(cfg['families'])}")
+    fam = cfg["families"][family]
+    steps = int(num_steps if num_steps is not None else fam["num_steps"])
+    if steps < 1:
+        raise ValueError(f"num_steps must be >= 1, got {steps}")
+    rng = np.random.default_rng(seed)
+    length, width = float(cfg["patch_length_m"]), float(cfg["patch_width_m"])
+    lo, hi = np.radians(fam["slope_deg"])
+    large_step = None
+    if "large_slope_deg" in fam:
+        a, b = fam["large_slope_step"]
+        large_step = int(rng.integers(a, min(b, steps) + 1))
+
+    total_steps = steps + PREDICTION_MARGIN_STEPS
+    patches_per_column = (total_steps + 1) // 2 + 1
+    surfaces: list[ContactSurface] = []
+    index: dict[tuple[int, int], int] = {}
+    for k in range(patches_per_column):
+        for foot, cy in ((LEFT, width / 2), (RIGHT, -width / 2)):
+            step = 2 * k - 1 if foot == LEFT else 2 * k
+            slope = 0.0
+            if k > 0:
+                slope = float(rng.uniform(lo, hi))
+                if step == large_step:
+                    slope = float(np.radians(rng.uniform(*fam["large_slope_deg"])))
+            axis_angle = float(rng.uniform(0.0, 2 * np.pi)) if k > 0 else 0.0
+            index[(foot, k)] = len(surfaces)
+            surfaces.append(tilted_patch((k * length, cy), length, width, slope, axis_angle, len(surfaces)))
+    sequence = [(LEFT, index[(LEFT, 0)]), (RIGHT, index[(RIGHT, 0)])]
+    for step in range(1, total_steps + 1):
+        foot = LEFT if step % 2 == 1 else RIGHT
+        k = (step + 1) // 2
+        sequence.append((foot, index[(foot, k)]))
+    return Terrain(
+        surfaces=surfaces,
+        sequence=sequence,
+        goal_com_pos_w=np.array([float(cfg["goal_distance_m"]), 0.0, com_height_m]),
+        name=f"{family}_{seed:05d}",
+        family=family,
+        seed=seed,
+        episode_steps=steps,
+    )

@@ -1,0 +1,23 @@
+cmake_minimum_required(VERSION 3.8)
+project(lgrhp_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ContactSurface.msg"
+  "msg/Terrain.msg"
+  "msg/CentroidalState.msg"
+  "msg/CycleStart.msg"
+  "msg/LocalObjective.msg"
+  "msg/CentroidalPlan.msg"
+  "msg/CycleReport.msg"
+  "msg/JointCommand.msg"
+  "msg/TrackingError.msg"
+  DEPENDENCIES std_msgs geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

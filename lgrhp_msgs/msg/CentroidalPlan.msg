@@ -1,0 +1,39 @@
+# A centroidal plan of one RHP cycle on /lgrhp/plan, complete enough to be checked on
+# its own (dynamics, friction, surfaces, timing). World frame throughout.
+#
+# Knots: knot 0 is the initial state; each phase q has knots_per_phase intervals of length
+# phase_durations_s[q] / knots_per_phase (forward Euler). With S planned steps there are
+# 3 S phases and num_knots = 3 S knots_per_phase + 1.
+
+std_msgs/Header header
+
+uint32 cycle
+string method                       # "lgrhp" or "baseline"
+uint8 swing_foot                    # CycleReport.LEFT/RIGHT: the foot that swings in step 0
+float64 mass_kg                     # [kg] the robot mass the plan was computed with
+
+uint32 num_steps                    # S: executed step + prediction horizon
+uint32 num_executed_steps           # steps of this plan that are executed (1)
+uint32 knots_per_phase              # N_k
+float64[] phase_durations_s         # [s] 3 S values: pre-swing, swing, landing of each step
+
+float64[] knot_times_s              # [s] num_knots values, from 0 (the cycle's start)
+geometry_msgs/Point[] com_pos_w     # [m] num_knots
+geometry_msgs/Vector3[] com_vel_w   # [m/s] num_knots
+geometry_msgs/Vector3[] ang_mom_w   # [kg m^2/s] num_knots, about the CoM
+
+# Contact points: 4 foot corners of the left foot, then 4 of the right foot.
+# Row-major arrays of shape (num_knots, 8, 3): the position [m] and force [N] of each
+# corner at each knot. The force of a foot that is in swing is zero.
+uint32 num_contact_points           # 8
+float64[] contact_pos_w
+float64[] contact_force_w
+# Per knot and foot, 1 if the foot is in contact: shape (num_knots, 2) [left, right].
+uint8[] foot_in_contact
+
+# Foot placements: the initial left and right foot, then the landing of each step.
+geometry_msgs/Point[] foot_pos_w    # [m] sole centre, 2 + S entries
+uint8[] foot_ids                    # CycleReport.LEFT/RIGHT, 2 + S entries
+uint32[] foot_surface_ids           # Terrain.surfaces index, 2 + S entries
+
+float64 cost                        # the TO's objective value

@@ -1,0 +1,124 @@
+"""``./lgrhp COMMAND``: see ``./lgrhp --help``."""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from lgrhp_cli.graph import launch, new_run_name, repo_root, ros_args
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from lgrhp_bags.reader import bag_info
+
+    root = repo_root()
+    name = args.name or new_run_name()
+    bag_dir = (root / "bags" / "runs") if args.output_dir is None else Path(args.output_dir)
+    run_dir = Path(args.run_dir) if args.run_dir else root / "build" / "runs" / name
+    terrain = {"terrain_file": str(Path(args.terrain).resolve())} if args.terrain else {"family": args.family, "seed": args.seed}
+    nodes = {
+        "recorder": f"lgrhp-recorder {ros_args({'output_dir': bag_dir.resolve(), 'bag_name': name})}",
+        "terrain": f"lgrhp-terrain {ros_args(terrain)}",
+    }
+    print(f"lgrhp run: graph skeleton (recorder, terrain) for {args.duration} s; logs in {run_dir / 'logs'}", flush=True)
+    result = launch(nodes, run_dir, duration_s=args.duration)
+    bag = bag_dir / name
+    print()
+    if bag.exists():
+        print(bag_info(bag).format())
+    print(f"\nrun {'succeeded' if result.returncode == 0 else 'FAILED (exit %d)' % result.returncode}; bag: {bag}")
+    return result.returncode
+
+
+def cmd_test(args: argparse.Namespace) -> int:
+    root = repo_root()
+    cmd = [sys.executable, "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root), *args.pytest_args]
+    return subprocess.call(cmd, cwd=root)
+
+
+def cmd_setup(args: argparse.Namespace) -> int:
+    print(f"environment ready: {sys.prefix}")
+    return 0
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    from lgrhp_bags.reader import BagError, bag_info
+
+    try:
+        if args.bag_command == "info":
+            info = bag_info(args.bag)
+            print(info.format())
+            return 0
+        if args.bag_command == "play":
+            return _bag_play(args)
+    except BagError as exc:
+        print(f"lgrhp bag: {exc}", file=sys.stderr)
+        return 2
+    return 2
+
+
+def _bag_play(args: argparse.Namespace) -> int:
+    from lgrhp_core.rosenv import ros_environment
+
+    domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    log_dir = Path(os.environ.get("ROS_LOG_DIR", repo_root() / "build" / "ros_logs"))
+    os.environ.update(ros_environment(domain, log_dir))
+    import rclpy
+
+    from lgrhp_bags.player_node import play
+
+    rclpy.init(args=["lgrhp-bag-play"])
+    node = rclpy.create_node("bag_player")
+    try:
+        sent = play(node, Path(args.bag), rate=args.rate, topics=args.topics, start_delay_s=args.start_delay)
+        print(f"played {sent} messages (domain id {domain})")
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="./lgrhp", description="LG-RHP: online multi-contact planning for Talos.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run the node graph on a terrain, record a bag, print a summary")
+    run.add_argument("--terrain", help="terrain JSON file (default: a generated one)")
+    run.add_argument("--family", default="CS1", choices=["flat", "CS1", "CS2"], help="generated terrain family")
+    run.add_argument("--seed", type=int, default=0, help="generated terrain seed")
+    run.add_argument("--duration", type=float, default=5.0, help="[s] how long the graph runs")
+    run.add_argument("--name", help="run (and bag) name; default run_<UTC time>")
+    run.add_argument("--output-dir", help="where bags go (default bags/runs/)")
+    run.add_argument("--run-dir", help="where logs go (default build/runs/NAME)")
+    run.set_defaults(func=cmd_run)
+
+    test = sub.add_parser("test", help="run the test suite (pytest; extra arguments go to pytest)")
+    test.add_argument("pytest_args", nargs=argparse.REMAINDER)
+    test.set_defaults(func=cmd_test)
+
+    setup = sub.add_parser("setup", help="set up the environment only")
+    setup.set_defaults(func=cmd_setup)
+
+    bag = sub.add_parser("bag", help="inspect and replay bags")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True)
+    info = bag_sub.add_parser("info", help="topics, types, counts, duration; says if truncated")
+    info.add_argument("bag", help="bag folder or .mcap file")
+    play = bag_sub.add_parser("play", help="republish with the original timing")
+    play.add_argument("bag", help="bag folder or .mcap file")
+    play.add_argument("--rate", type=float, default=1.0, help="time factor (2 = twice as fast)")
+    play.add_argument("--topics", nargs="+", help="only these topics")
+    play.add_argument("--domain-id", type=int, help="ROS domain id (default: $ROS_DOMAIN_ID or 0)")
+    play.add_argument("--start-delay", type=float, default=1.0, help="[s] wait for subscribers before playing")
+    bag.set_defaults(func=cmd_bag)
+
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""Running the node graph through ros_ws/launch_graph.sh, with a run's own domain id."""
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from lgrhp_core.rosenv import DomainIdLease, ros_environment
+
+
+def repo_root() -> Path:
+    return Path(os.environ.get("LGRHP_ROOT", Path(__file__).resolve().parents[3]))
+
+
+def ros_args(params: dict[str, object]) -> str:
+    """``--ros-args -p k:=v ...`` for a node command line."""
+    if not params:
+        return ""
+    return "--ros-args " + " ".join(f"-p {shlex.quote(f'{k}:={v}')}" for k, v in params.items())
+
+
+@dataclass
+class GraphRun:
+    returncode: int
+    run_dir: Path
+    domain_id: int
+
+
+def launch(nodes: dict[str, str], run_dir: Path, duration_s: float | None = None) -> GraphRun:
+    """Run the launcher in the foreground with ``nodes`` ({name: command line})."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with DomainIdLease() as lease:
+        cmd = [str(repo_root() / "ros_ws" / "launch_graph.sh"), "--run-dir", str(run_dir),
+               "--domain-id", str(lease.domain_id)]
+        if duration_s is not None:
+            cmd += ["--duration", str(duration_s)]
+        cmd += [f"{name}={line}" for name, line in nodes.items()]
+        env = ros_environment(lease.domain_id, run_dir / "logs")
+        proc = subprocess.Popen(cmd, env=env)
+        try:
+            code = proc.wait()
+        except KeyboardInterrupt:
+            # Ctrl-C reached the launcher too; let it stop its nodes
+            code = proc.wait()
+        return GraphRun(code, run_dir, lease.domain_id)
+
+
+def new_run_name() -> str:
+    return time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
