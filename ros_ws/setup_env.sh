@@ -30,7 +30,8 @@ fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check)
 step "installing pinned packages (requirements.lock)"
 "${pip[@]}" install --quiet "$(grep -E '^pip==' "$root/requirements.lock")"
-"${pip[@]}" install --quiet --progress-bar on -r "$root/requirements.lock"
+# (filtered: this machine's pip configuration warns about every absent local index folder)
+"${pip[@]}" install --quiet --progress-bar on -r "$root/requirements.lock" 2> >(grep -v "is ignored: it is neither" >&2)
 step "building lgrhp_msgs"
 "$root/ros_ws/build_msgs.sh" "$venv"
 step "installing the project's packages"
@@ -38,7 +39,9 @@ packages=()
 for p in lgrhp_core bags sim_node planner_node oracle_node controller_node ros_ws/lgrhp_cli; do
   [ -f "$root/$p/pyproject.toml" ] && packages+=(-e "$root/$p")
 done
-"${pip[@]}" install --quiet --no-deps --no-build-isolation "${packages[@]}"
-"${pip[@]}" check >&2 || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
+mkdir -p "$root/build"
+"${pip[@]}" install --no-deps --no-build-isolation "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
+  || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
+"${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"
 step "done: $(du -sh "$venv" | cut -f1) in $venv"

@@ -63,5 +63,8 @@ def ros_environment(domain_id: int, log_dir: str | Path, base: dict[str, str] | 
     paths = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     if prefix not in paths:
         env["AMENT_PREFIX_PATH"] = os.pathsep.join([prefix, *paths])
+    bin_dir = os.path.join(prefix, "bin")
+    if env.get("PATH", "").split(os.pathsep)[0] != bin_dir:
+        env["PATH"] = os.pathsep.join([bin_dir, env.get("PATH", "")])
     env["PYTHONUNBUFFERED"] = "1"
     return env
