@@ -40,7 +40,9 @@ for p in lgrhp_core bags sim_node planner_node oracle_node controller_node ros_w
   [ -f "$root/$p/pyproject.toml" ] && packages+=(-e "$root/$p")
 done
 mkdir -p "$root/build"
-"${pip[@]}" install --no-deps --no-build-isolation "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
+# compat mode: plain .pth path entries, so the package folders at the repository root can never
+# shadow the packages as namespace packages when Python runs from there
+"${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
   || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
 "${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"

@@ -34,7 +34,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_test(args: argparse.Namespace) -> int:
     root = repo_root()
-    cmd = [sys.executable, "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root), *args.pytest_args]
+    # -P: do not put the repository root on sys.path, where the package folders (e.g.
+    # lgrhp_core/) would shadow the installed packages as namespace packages
+    cmd = [sys.executable, "-P", "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root), *args.pytest_args]
     return subprocess.call(cmd, cwd=root)
 
 

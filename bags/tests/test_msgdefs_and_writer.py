@@ -1,0 +1,44 @@
+"""ros2msg definitions as rosbag2 writes them, and the writer's metadata.yaml."""
+from __future__ import annotations
+
+import yaml
+
+from lgrhp_bags.msgdefs import SEPARATOR, UnknownMessageTypeError, full_definition, normalize_type
+from lgrhp_bags.reader import bag_info
+from lgrhp_bags.writer import BagWriter
+
+
+def test_full_definition_concatenates_dependencies():
+    text = full_definition("lgrhp_msgs/msg/CycleStart")
+    first = text.split(SEPARATOR)[0]
+    assert "uint32 cycle" in first and "CentroidalState state" in first
+    deps = [block.split("\n", 2)[1] for block in text.split(SEPARATOR)[1:]]
+    assert set(deps) == {"MSG: std_msgs/Header", "MSG: builtin_interfaces/Time", "MSG: lgrhp_msgs/CentroidalState",
+                         "MSG: geometry_msgs/Point", "MSG: geometry_msgs/Vector3"}
+    assert len(deps) == len(set(deps))
+
+
+def test_unknown_type_is_a_clear_error():
+    try:
+        full_definition("no_such_pkg/msg/Thing")
+    except UnknownMessageTypeError as exc:
+        assert "no_such_pkg/msg/Thing" in str(exc)
+    else:
+        raise AssertionError("expected UnknownMessageTypeError")
+    assert normalize_type("std_msgs/Header") == "std_msgs/msg/Header"
+
+
+def test_writer_metadata_and_info(tmp_path):
+    from lgrhp_msgs.msg import CycleReport
+    from rclpy.serialization import serialize_message
+
+    w = BagWriter(tmp_path / "b")
+    w.add_topic("/r", "lgrhp_msgs/msg/CycleReport")
+    for i in range(5):
+        w.write("/r", serialize_message(CycleReport(cycle=i)), log_time_ns=1_000_000_000 + i * 10_000_000)
+    w.close()
+    meta = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == 5 and meta["storage_identifier"] == "mcap"
+    assert meta["topics_with_message_count"][0]["topic_metadata"]["type"] == "lgrhp_msgs/msg/CycleReport"
+    info = bag_info(tmp_path / "b")
+    assert info.message_count == 5 and not info.truncated and abs(info.duration_s - 0.04) < 1e-9

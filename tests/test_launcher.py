@@ -1,0 +1,100 @@
+"""ros_ws/launch_graph.sh: loopback graph runs that leave no process behind, however they end."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from conftest import REPO, venv_script, wait_for
+
+LAUNCHER = str(REPO / "ros_ws" / "launch_graph.sh")
+
+
+def _pids_with_marker(marker: str) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            env = (entry / "environ").read_bytes()
+        except OSError:
+            continue
+        if marker.encode() in env and int(entry.name) != os.getpid():
+            pids.append(int(entry.name))
+    return pids
+
+
+def _launch(processes, ros_env, tmp_path, nodes: dict[str, str], *extra: str) -> tuple[subprocess.Popen, str]:
+    marker = f"LGRHP_TEST_MARKER_{os.getpid()}_{time.monotonic_ns()}"
+    env = dict(ros_env, LGRHP_TEST_MARKER=marker)
+    args = [LAUNCHER, "--run-dir", str(tmp_path / "run"), "--domain-id", ros_env["ROS_DOMAIN_ID"], *extra]
+    args += [f"{k}={v}" for k, v in nodes.items()]
+    return processes.start("launcher", args, env=env), marker
+
+
+def _graph(tmp_path) -> dict[str, str]:
+    return {
+        "recorder": f"{venv_script('lgrhp-recorder')} --ros-args -p output_dir:={tmp_path / 'bags'} -p bag_name:=run",
+        "terrain": f"{venv_script('lgrhp-terrain')} --ros-args -p family:=CS1 -p seed:=3",
+    }
+
+
+def _assert_no_process_left(marker: str) -> None:
+    wait_for(lambda: not _pids_with_marker(marker), 10, what="every graph process to exit")
+
+
+def test_normal_end_after_duration(processes, ros_env, tmp_path):
+    from lgrhp_bags.reader import bag_info
+
+    proc, marker = _launch(processes, ros_env, tmp_path, _graph(tmp_path), "--duration", "4")
+    assert proc.wait(timeout=60) == 0, proc.log_path.read_text()
+    _assert_no_process_left(marker)
+    info = bag_info(tmp_path / "bags" / "run")
+    assert not info.truncated and info.topics["/lgrhp/terrain"].count == 1
+    assert info.topics["/lgrhp/terrain"].type_name == "lgrhp_msgs/msg/Terrain"
+
+
+def test_sigterm_stops_everything(processes, ros_env, tmp_path):
+    proc, marker = _launch(processes, ros_env, tmp_path, _graph(tmp_path))
+    wait_for(lambda: (tmp_path / "bags" / "run").exists(), 30, what="the recorder to start")
+    wait_for(lambda: len(_pids_with_marker(marker)) >= 3, 30, what="the nodes to start")
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 143
+    _assert_no_process_left(marker)
+    # the recorder was stopped gracefully: the bag is complete
+    assert (tmp_path / "bags" / "run" / "metadata.yaml").exists()
+
+
+def test_crashing_node_is_named_and_stops_the_rest(processes, ros_env, tmp_path):
+    nodes = _graph(tmp_path)
+    nodes["crasher"] = f"{sys.executable} -c 'import time, sys; time.sleep(3); sys.exit(3)'"
+    proc, marker = _launch(processes, ros_env, tmp_path, nodes)
+    assert proc.wait(timeout=60) == 1
+    out = proc.log_path.read_text()
+    assert "node 'crasher' exited with status 3" in out
+    _assert_no_process_left(marker)
+    assert (tmp_path / "bags" / "run" / "metadata.yaml").exists()
+
+
+def test_node_that_ignores_sigint_is_still_stopped(processes, ros_env, tmp_path):
+    nodes = {"stubborn": f"{sys.executable} -c 'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                         f"signal.signal(signal.SIGTERM, signal.SIG_IGN); time.sleep(600)'"}
+    proc, marker = _launch(processes, ros_env, tmp_path, nodes, "--duration", "1")
+    assert proc.wait(timeout=60) == 0
+    _assert_no_process_left(marker)
+
+
+def test_bad_terrain_file_fails_with_named_node(processes, ros_env, tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "lgrhp-terrain", "format_version": 1, "surfaces": []}')
+    nodes = {"terrain": f"{venv_script('lgrhp-terrain')} --ros-args -p terrain_file:={bad}"}
+    proc, marker = _launch(processes, ros_env, tmp_path, nodes)
+    assert proc.wait(timeout=60) == 1
+    out = proc.log_path.read_text()
+    assert "node 'terrain' exited" in out and "missing key 'sequence'" in out
+    _assert_no_process_left(marker)
