@@ -24,12 +24,14 @@ geometry_msgs/Vector3[] ang_mom_w   # [kg m^2/s] num_knots, about the CoM
 
 # Contact points: 4 foot corners of the left foot, then 4 of the right foot.
 # Row-major arrays of shape (num_knots, 8, 3): the position [m] and force [N] of each
-# corner at each knot. The force of a foot that is in swing is zero.
+# corner at each knot. The force at knot k acts over the interval k -> k+1 (piecewise
+# constant); the last knot repeats the last interval's force. A swinging foot's force is 0.
 uint32 num_contact_points           # 8
 float64[] contact_pos_w
 float64[] contact_force_w
-# Per knot and foot, 1 if the foot is in contact: shape (num_knots, 2) [left, right].
-uint8[] foot_in_contact
+# Shape (num_knots, 2) [left, right]: the Terrain.surfaces index each foot stands on over
+# the interval starting at each knot, -1 while it swings.
+int32[] contact_surface_ids
 
 # Foot placements: the initial left and right foot, then the landing of each step.
 geometry_msgs/Point[] foot_pos_w    # [m] sole centre, 2 + S entries

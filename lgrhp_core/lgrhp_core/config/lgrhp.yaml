@@ -22,3 +22,24 @@ terrain:
     flat: {num_steps: 10, slope_deg: [0.0, 0.0]}
     CS1: {num_steps: 28, slope_deg: [5.0, 12.0]}
     CS2: {num_steps: 12, slope_deg: [5.0, 12.0], large_slope_deg: [17.0, 25.0], large_slope_step: [4, 7]}
+
+planner:
+  knots_per_phase: 8
+  # [s] phase duration bounds: pre-swing and landing (double support), swing (single support)
+  double_support_s: [0.05, 0.5]
+  swing_s: [0.7, 1.2]
+  nominal_phase_durations_s: [0.25, 0.8, 0.25]
+  angular_momentum_bound: 5.0          # |L| and |L_dot| components
+  # swing foot (sole centre) relative to a LEFT stance foot, in the stance surface frame [m];
+  # mirrored in y for a right stance foot
+  step_reach_m: {x: [-0.5, 0.7], y: [-0.45, -0.13], z: [-0.3, 0.3]}
+  foot_edge_margin_m: 0.0              # how far the foot corners stay inside patch edges
+  local_objective_weight: 1.0e4
+  goal_weight: 1.0
+  lgrhp_eps: {CS1: 0.6, CS2: 0.15, flat: 0.6, custom: 0.6}
+  solver: ipopt
+  ipopt:
+    linear_solver: mumps
+    tol: 1.0e-6
+    max_iter: 3000
+    wall_time_cap_s: 120.0             # a hard stop against hangs; deadlines are judged from wall time

@@ -1,0 +1,9 @@
+"""The centroidal trajectory optimisation, TOWR-style: one small piece per variable set,
+constraint family and cost (:mod:`.variables`, :mod:`.constraints`, :mod:`.costs`), put
+together by a :class:`~.formulation.Formulation` that differs between the baseline RHP and
+LG-RHP only in its horizon and terminal cost."""
+from lgrhp_planner.to.formulation import Formulation, baseline, lgrhp
+from lgrhp_planner.to.problem import CycleProblem, LocalObjective
+from lgrhp_planner.to.solution import Plan
+
+__all__ = ["Formulation", "baseline", "lgrhp", "CycleProblem", "LocalObjective", "Plan"]
