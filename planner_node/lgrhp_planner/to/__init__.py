@@ -4,6 +4,6 @@ together by a :class:`~.formulation.Formulation` that differs between the baseli
 LG-RHP only in its horizon and terminal cost."""
 from lgrhp_planner.to.formulation import Formulation, baseline, lgrhp
 from lgrhp_planner.to.problem import CycleProblem, LocalObjective
-from lgrhp_planner.to.solution import Plan
+from lgrhp_core.plan import Plan
 
 __all__ = ["Formulation", "baseline", "lgrhp", "CycleProblem", "LocalObjective", "Plan"]

@@ -19,7 +19,7 @@ from lgrhp_planner.to import costs, variables
 from lgrhp_planner.to.nlp import NlpBuilder
 from lgrhp_planner.to.problem import CycleProblem
 from lgrhp_planner.to.schedule import Schedule
-from lgrhp_planner.to.solution import Plan
+from lgrhp_core.plan import Plan
 
 CONVERGED_STATUSES = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
@@ -156,6 +156,7 @@ class CompiledTO:
                     "tol": float(ic["tol"]), "max_iter": int(ic["max_iter"]),
                     "max_wall_time": float(ic["wall_time_cap_s"]),
                     "mu_strategy": "adaptive",
+                    **({"mumps_pivot_order": int(ic["mumps_pivot_order"])} if self.form.linear_solver == "mumps" else {}),
                 },
             }
             return ca.nlpsol(f"to_{self.form.name}", "ipopt", nlp, opts)
@@ -176,7 +177,7 @@ class CompiledTO:
         ds, ss = self.cfg["double_support_s"], self.cfg["swing_s"]
         base = np.array([ds, ss, ds] * self.sch.num_steps, dtype=float)
         if problem.objective is not None and eps is not None:
-            t = np.asarray(problem.objective.phase_durations_s, dtype=float)
+            t = np.clip(np.asarray(problem.objective.phase_durations_s, dtype=float), base[:3, 0], base[:3, 1])
             lo = np.maximum(base[:3, 0], (1 - eps) * t)
             hi = np.minimum(base[:3, 1], (1 + eps) * t)
             if np.any(lo > hi):

@@ -31,7 +31,7 @@ class LocalObjective:
             raise ValueError(f"local objective: contact {np.round(self.contact_pos_w, 3)} is not on surface {surface.surface_id}")
         lo, hi = duration_bounds[:, 0], duration_bounds[:, 1]
         t = np.asarray(self.phase_durations_s)
-        if np.any(t < lo - 1e-9) or np.any(t > hi + 1e-9):
+        if np.any(t < lo - 1e-6) or np.any(t > hi + 1e-6):  # the solver may relax bounds by ~1e-8
             raise ValueError(f"local objective: phase durations {np.round(t, 3)} outside the bounds {duration_bounds.tolist()}")
 
 

@@ -1,4 +1,4 @@
-"""The TO's result as a self-contained plan (everything the checker and the controller need)."""
+"""A centroidal plan: self-contained (everything the plan checker and the controller need)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field

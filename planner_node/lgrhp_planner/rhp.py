@@ -1,0 +1,239 @@
+"""The receding-horizon cycle loop with time budgets.
+
+Each cycle plans from the terminal state of the previous cycle's executed step (the paper's
+assumption that execution tracks the plan), executes one step, and reports:
+
+- time budget: the duration of the motion being executed while this cycle computes, i.e. the
+  previous cycle's executed step (cycle 0: the nominal step duration);
+- oracle time, solve time (wall clock), total = oracle + solve;
+- status ONLINE (converged, total within budget), TIMEOUT (converged, but late), FAILED.
+
+Offline mode has no deadline (a converged cycle is ONLINE). In online mode a late cycle still
+runs to convergence, as in the paper, so the episode goes on; it is counted TIMEOUT. An
+episode stops at the first FAILED cycle or when the terrain's episode steps are walked.
+Each cycle warm-starts from the solution of two cycles before (same swing foot), translated
+to the new start, and from the nominal guess when there is none.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import load_config
+from lgrhp_core.plan import Plan
+from lgrhp_core.talos import load_talos
+from lgrhp_core.terrain import Terrain
+from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
+from lgrhp_planner.to.problem import CycleProblem, LocalObjective
+
+ONLINE, TIMEOUT, FAILED = 0, 1, 2
+STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
+
+
+@dataclass
+class CycleStart:
+    """What a cycle plans from (mirrors lgrhp_msgs/CycleStart)."""
+
+    cycle: int
+    swing_foot: int
+    x0: np.ndarray
+    foot_pos_w: dict[int, np.ndarray]
+    foot_surface_ids: dict[int, int]
+    next_surface_ids: list[int]
+    time_budget_s: float
+    goal_com_pos_w: np.ndarray
+
+
+@dataclass
+class CycleReport:
+    """Mirrors lgrhp_msgs/CycleReport."""
+
+    cycle: int
+    method: str
+    horizon_steps: int
+    swing_foot: int
+    status: int
+    time_budget_s: float
+    oracle_time_s: float
+    solve_time_s: float
+    total_time_s: float
+    solver: str
+    solver_status: str
+    iterations: int
+    cost: float
+    message: str = ""
+
+    @property
+    def status_name(self) -> str:
+        return STATUS_NAMES[self.status]
+
+
+# An objective provider answers a cycle start with (objective or None, oracle time [s]);
+# None means no objective could be had (e.g. the oracle rejected the input).
+ObjectiveProvider = Callable[[CycleStart], tuple[LocalObjective | None, float]]
+
+
+@dataclass
+class Episode:
+    reports: list[CycleReport] = field(default_factory=list)
+    plans: list[Plan | None] = field(default_factory=list)
+    starts: list[CycleStart] = field(default_factory=list)
+    stop_reason: str = ""
+
+    @property
+    def failed(self) -> bool:
+        return any(r.status == FAILED for r in self.reports)
+
+
+def initial_start(terrain: Terrain) -> CycleStart:
+    """Both feet on their start surfaces (sole centres half the reference foot spacing from the
+    start surfaces' shared edge line), CoM above their midpoint at the reference height, at rest."""
+    talos = load_talos()
+    soles = talos.sole_placements(talos.q_reference)
+    half_width = 0.5 * abs(soles[LEFT].translation[1] - soles[RIGHT].translation[1])
+    feet, surfaces = {}, {}
+    for foot, sid in terrain.sequence[:2]:
+        surf = terrain.surface(sid)
+        side = 1.0 if foot == LEFT else -1.0
+        guess = np.array([surf.centre_w[0], side * half_width, 0.0])
+        guess[2] = (surf.offset_m - surf.normal_w[:2] @ guess[:2]) / surf.normal_w[2]
+        feet[foot], surfaces[foot] = guess, sid
+    mid = 0.5 * (feet[LEFT] + feet[RIGHT])
+    x0 = np.r_[mid + np.array([0, 0, talos.reference_com_height_m()]), np.zeros(6)]
+    first_foot = terrain.sequence[2][0] if len(terrain.sequence) > 2 else LEFT
+    nominal = float(sum(load_config()["planner"]["nominal_phase_durations_s"]))
+    return CycleStart(0, first_foot, x0, feet, surfaces, [sid for _, sid in terrain.sequence[2:]], nominal,
+                      terrain.goal_com_pos_w.copy())
+
+
+class RhpLoop:
+    """Runs episodes of one method on one terrain.
+
+    ``formulation``: the TO (compiled once, reusable across terrains via ``compiled``);
+    ``objective_provider``: required for LG-RHP; ``online``: enforce deadlines;
+    ``eps``: LG-RHP's duration box (default from the terrain family).
+    """
+
+    def __init__(self, formulation: Formulation, objective_provider: ObjectiveProvider | None = None,
+                 online: bool = True, eps: float | None = None, compiled: CompiledTO | None = None) -> None:
+        self.form = formulation
+        self.to = compiled if compiled is not None else formulation.build()
+        self.provider = objective_provider
+        self.online = online
+        self.eps = eps
+        if formulation.terminal == "local_objective" and objective_provider is None:
+            raise ValueError("LG-RHP needs an objective provider (the oracle)")
+
+    def _eps_for(self, terrain: Terrain) -> float | None:
+        if self.form.terminal != "local_objective":
+            return None
+        if self.eps is not None:
+            return self.eps
+        table = load_config()["planner"]["lgrhp_eps"]
+        return float(table.get(terrain.family, table["custom"]))
+
+    def problem(self, terrain: Terrain, start: CycleStart, objective: LocalObjective | None) -> CycleProblem:
+        steps = self.to.sch.num_steps
+        if len(start.next_surface_ids) < steps:
+            raise IndexError(f"terrain {terrain.name} has {len(start.next_surface_ids)} surfaces left, the horizon needs {steps}")
+        goal = np.r_[start.goal_com_pos_w, np.zeros(6)]
+        return CycleProblem(
+            x0=start.x0, foot_pos_w=start.foot_pos_w,
+            foot_surfaces={f: terrain.surface(s) for f, s in start.foot_surface_ids.items()},
+            swing_foot=start.swing_foot, step_surfaces=[terrain.surface(s) for s in start.next_surface_ids[:steps]],
+            goal_state=goal, objective=objective)
+
+    def run_cycle(self, terrain: Terrain, start: CycleStart, warm: SolveResult | None) -> tuple[CycleReport, SolveResult | None]:
+        oracle_time, objective, message = 0.0, None, ""
+        result = None
+        t_start = time.perf_counter()
+        try:
+            if self.provider is not None and self.form.terminal == "local_objective":
+                objective, oracle_time = self.provider(start)
+                t_start = time.perf_counter()
+                if objective is None:
+                    raise ValueError("no local objective for this cycle")
+                bounds_cfg = load_config()["planner"]
+                bounds = np.array([bounds_cfg["double_support_s"], bounds_cfg["swing_s"], bounds_cfg["double_support_s"]])
+                objective.validate(terrain.surface(start.next_surface_ids[0]), bounds)
+            problem = self.problem(terrain, start, objective)
+            result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm)
+            message = result.message
+        except (ValueError, IndexError) as exc:
+            message = str(exc)
+        solve_time = result.solve_time_s if result is not None else time.perf_counter() - t_start
+        total = oracle_time + solve_time
+        if result is None or not result.converged:
+            status = FAILED
+        elif self.online and total > start.time_budget_s:
+            status = TIMEOUT
+        else:
+            status = ONLINE
+        report = CycleReport(
+            cycle=start.cycle, method=self.form.name, horizon_steps=self.to.sch.num_steps, swing_foot=start.swing_foot,
+            status=status, time_budget_s=start.time_budget_s, oracle_time_s=oracle_time, solve_time_s=solve_time,
+            total_time_s=total, solver=f"{self.form.solver}/{self.form.linear_solver}",
+            solver_status=result.solver_status if result else "not_solved", iterations=result.iterations if result else 0,
+            cost=result.cost if result else float("nan"), message=message)
+        return report, result
+
+    @staticmethod
+    def next_start(start: CycleStart, plan: Plan) -> CycleStart:
+        """The state at the end of the executed step, with the swing foot landed."""
+        feet = dict(start.foot_pos_w)
+        surfaces = dict(start.foot_surface_ids)
+        feet[start.swing_foot] = plan.foot_pos_w[2].copy()
+        surfaces[start.swing_foot] = int(plan.foot_surface_ids[2])
+        other = RIGHT if start.swing_foot == LEFT else LEFT
+        return CycleStart(start.cycle + 1, other, plan.state(plan.executed_end_knot), feet, surfaces,
+                          start.next_surface_ids[1:], plan.executed_duration_s, start.goal_com_pos_w)
+
+    def run_episode(self, terrain: Terrain, max_cycles: int | None = None, start: CycleStart | None = None,
+                    on_cycle: Callable[[CycleReport, Plan | None], None] | None = None) -> Episode:
+        episode = Episode()
+        start = start or initial_start(terrain)
+        cycles = terrain.episode_steps if max_cycles is None else min(max_cycles, terrain.episode_steps)
+        history: list[SolveResult | None] = []
+        while start.cycle < cycles:
+            warm = history[-2] if len(history) >= 2 else None
+            report, result = self.run_cycle(terrain, start, warm)
+            plan = result.plan if result is not None else None
+            episode.reports.append(report)
+            episode.plans.append(plan)
+            episode.starts.append(start)
+            history.append(result)
+            if on_cycle is not None:
+                on_cycle(report, plan)
+            if report.status == FAILED:
+                episode.stop_reason = f"cycle {start.cycle} failed: {report.message}"
+                return episode
+            start = self.next_start(start, plan)
+        episode.stop_reason = "walked every step of the episode"
+        return episode
+
+
+def perfect_objective_provider(terrain: Terrain, prediction_steps: int = 3,
+                               compiled: CompiledTO | None = None) -> ObjectiveProvider:
+    """The ground-truth oracle: solves the long-horizon baseline from the cycle's start state
+    and returns its executed step's terminal state, landing and phase durations as (x*, p*, T*).
+    Its compute time is not charged (it returns 0 oracle time)."""
+    from lgrhp_planner.to.formulation import baseline
+
+    loop = RhpLoop(baseline(prediction_steps), online=False, compiled=compiled)
+    cache: dict[int, SolveResult] = {}
+
+    def provide(start: CycleStart):
+        warm = cache.get(start.cycle - 2)
+        _, result = loop.run_cycle(terrain, start, warm)
+        cache[start.cycle] = result
+        if result is None or not result.converged:
+            return None, 0.0
+        plan = result.plan
+        return LocalObjective(plan.state(plan.executed_end_knot), plan.foot_pos_w[2].copy(),
+                              plan.phase_durations_s[:3].copy()), 0.0
+
+    return provide
