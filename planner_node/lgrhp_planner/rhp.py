@@ -24,52 +24,13 @@ import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
+from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective
 from lgrhp_core.plan import Plan
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import Terrain
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
-from lgrhp_planner.to.problem import CycleProblem, LocalObjective
+from lgrhp_planner.to.problem import CycleProblem
 
-ONLINE, TIMEOUT, FAILED = 0, 1, 2
-STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
-
-
-@dataclass
-class CycleStart:
-    """What a cycle plans from (mirrors lgrhp_msgs/CycleStart)."""
-
-    cycle: int
-    swing_foot: int
-    x0: np.ndarray
-    foot_pos_w: dict[int, np.ndarray]
-    foot_surface_ids: dict[int, int]
-    next_surface_ids: list[int]
-    time_budget_s: float
-    goal_com_pos_w: np.ndarray
-
-
-@dataclass
-class CycleReport:
-    """Mirrors lgrhp_msgs/CycleReport."""
-
-    cycle: int
-    method: str
-    horizon_steps: int
-    swing_foot: int
-    status: int
-    time_budget_s: float
-    oracle_time_s: float
-    solve_time_s: float
-    total_time_s: float
-    solver: str
-    solver_status: str
-    iterations: int
-    cost: float
-    message: str = ""
-
-    @property
-    def status_name(self) -> str:
-        return STATUS_NAMES[self.status]
 
 
 # An objective provider answers a cycle start with (objective or None, oracle time [s]);

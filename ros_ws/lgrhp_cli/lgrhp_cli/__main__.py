@@ -11,6 +11,7 @@ from lgrhp_cli.graph import launch, new_run_name, repo_root, ros_args
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from lgrhp_bags.analysis import cycle_reports, report_summary
     from lgrhp_bags.reader import bag_info
 
     root = repo_root()
@@ -18,16 +19,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     bag_dir = (root / "bags" / "runs") if args.output_dir is None else Path(args.output_dir)
     run_dir = Path(args.run_dir) if args.run_dir else root / "build" / "runs" / name
     terrain = {"terrain_file": str(Path(args.terrain).resolve())} if args.terrain else {"family": args.family, "seed": args.seed}
+    planner = {"method": args.method, "prediction_steps": args.prediction_steps, "online": "true",
+               "max_cycles": args.cycles, "exit_when_done": "true", "wait_for_subscribers_s": 10.0}
     nodes = {
         "recorder": f"lgrhp-recorder {ros_args({'output_dir': bag_dir.resolve(), 'bag_name': name})}",
         "terrain": f"lgrhp-terrain {ros_args(terrain)}",
+        "planner": f"lgrhp-planner {ros_args(planner)}",
     }
-    print(f"lgrhp run: graph skeleton (recorder, terrain) for {args.duration} s; logs in {run_dir / 'logs'}", flush=True)
+    if args.method == "lgrhp":
+        print("lgrhp run: LG-RHP needs the oracle node, which does not exist yet; use --method baseline", file=sys.stderr)
+        return 2
+    print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; logs in {run_dir / 'logs'}", flush=True)
     result = launch(nodes, run_dir, duration_s=args.duration)
     bag = bag_dir / name
     print()
     if bag.exists():
         print(bag_info(bag).format())
+        print()
+        print(report_summary(cycle_reports(bag)))
     print(f"\nrun {'succeeded' if result.returncode == 0 else 'FAILED (exit %d)' % result.returncode}; bag: {bag}")
     return result.returncode
 
@@ -93,7 +102,10 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--terrain", help="terrain JSON file (default: a generated one)")
     run.add_argument("--family", default="CS1", choices=["flat", "CS1", "CS2"], help="generated terrain family")
     run.add_argument("--seed", type=int, default=0, help="generated terrain seed")
-    run.add_argument("--duration", type=float, default=5.0, help="[s] how long the graph runs")
+    run.add_argument("--method", default="baseline", choices=["baseline", "lgrhp"], help="planner method")
+    run.add_argument("--prediction-steps", type=int, default=1, help="baseline prediction horizon [steps]")
+    run.add_argument("--cycles", type=int, default=6, help="cycles to plan (0 = every step of the terrain)")
+    run.add_argument("--duration", type=float, default=None, help="[s] stop the graph after this long (default: when the planner is done)")
     run.add_argument("--name", help="run (and bag) name; default run_<UTC time>")
     run.add_argument("--output-dir", help="where bags go (default bags/runs/)")
     run.add_argument("--run-dir", help="where logs go (default build/runs/NAME)")

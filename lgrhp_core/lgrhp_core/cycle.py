@@ -1,0 +1,76 @@
+"""The data of one RHP cycle, shared by planner, oracle and analysis (mirrors lgrhp_msgs):
+the cycle's start, the oracle's local objective, the cycle's report."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lgrhp_core.terrain import ContactSurface
+
+ONLINE, TIMEOUT, FAILED = 0, 1, 2
+STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
+
+
+@dataclass
+class CycleStart:
+    """What a cycle plans from (mirrors lgrhp_msgs/CycleStart)."""
+
+    cycle: int
+    swing_foot: int
+    x0: np.ndarray
+    foot_pos_w: dict[int, np.ndarray]
+    foot_surface_ids: dict[int, int]
+    next_surface_ids: list[int]
+    time_budget_s: float
+    goal_com_pos_w: np.ndarray
+
+
+@dataclass
+class CycleReport:
+    """Mirrors lgrhp_msgs/CycleReport."""
+
+    cycle: int
+    method: str
+    horizon_steps: int
+    swing_foot: int
+    status: int
+    time_budget_s: float
+    oracle_time_s: float
+    solve_time_s: float
+    total_time_s: float
+    solver: str
+    solver_status: str
+    iterations: int
+    cost: float
+    message: str = ""
+
+    @property
+    def status_name(self) -> str:
+        return STATUS_NAMES[self.status]
+
+
+@dataclass(frozen=True)
+class LocalObjective:
+    """The oracle's output in the world frame: x* (9,) = [c, c_dot, L], p* (3,), T* (3,)."""
+
+    target_state: np.ndarray
+    contact_pos_w: np.ndarray
+    phase_durations_s: np.ndarray
+
+    def validate(self, surface: ContactSurface, duration_bounds: np.ndarray, tol_m: float = 0.02) -> None:
+        """Raise ValueError naming the fault: NaN, a contact off the target surface, durations
+        outside the TO's bounds ((3, 2) [lo, hi] per phase)."""
+        for name, arr, n in (("target state", self.target_state, 9), ("contact", self.contact_pos_w, 3),
+                             ("phase durations", self.phase_durations_s, 3)):
+            a = np.asarray(arr, dtype=float)
+            if a.shape != (n,):
+                raise ValueError(f"local objective: {name} has shape {a.shape}, expected ({n},)")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"local objective: {name} has NaN or infinite values: {a}")
+        if not surface.contains(self.contact_pos_w, tol_m=tol_m):
+            raise ValueError(f"local objective: contact {np.round(self.contact_pos_w, 3)} is not on surface {surface.surface_id}")
+        lo, hi = duration_bounds[:, 0], duration_bounds[:, 1]
+        t = np.asarray(self.phase_durations_s)
+        if np.any(t < lo - 1e-6) or np.any(t > hi + 1e-6):  # the solver may relax bounds by ~1e-8
+            raise ValueError(f"local objective: phase durations {np.round(t, 3)} outside the bounds {duration_bounds.tolist()}")
