@@ -3,17 +3,11 @@ process handling that stops every process a test started, even when the test fai
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 
 from lgrhp_core.rosenv import DomainIdLease, ros_environment
-
-REPO = Path(__file__).resolve().parents[1]
+from ros_helpers import Processes
 
 
 @pytest.fixture
@@ -31,46 +25,6 @@ def ros_env(tmp_path):
             os.environ.update(saved)
 
 
-class Processes:
-    """Starts processes in their own sessions and kills whatever is left at teardown."""
-
-    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
-        self.env, self.log_dir, self.procs = env, log_dir, []
-
-    def start(self, name: str, args: list[str], **kw) -> subprocess.Popen:
-        log = open(self.log_dir / f"{name}.log", "wb")
-        proc = subprocess.Popen(args, env=kw.pop("env", self.env), stdout=log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True, **kw)
-        proc.log_path = self.log_dir / f"{name}.log"
-        self.procs.append(proc)
-        return proc
-
-    @staticmethod
-    def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> int:
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                pass
-        try:
-            return proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            return proc.wait()
-
-    def cleanup(self) -> None:
-        for proc in self.procs:
-            for sig in (signal.SIGKILL,):
-                try:
-                    os.killpg(proc.pid, sig)
-                except (ProcessLookupError, PermissionError):
-                    pass
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                pass
-
-
 @pytest.fixture
 def processes(ros_env, tmp_path):
     procs = Processes(ros_env, tmp_path)
@@ -78,17 +32,3 @@ def processes(ros_env, tmp_path):
         yield procs
     finally:
         procs.cleanup()
-
-
-def venv_script(name: str) -> str:
-    return str(Path(sys.prefix) / "bin" / name)
-
-
-def wait_for(predicate, timeout_s: float, period_s: float = 0.05, what: str = "condition"):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(period_s)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")

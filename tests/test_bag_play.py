@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 import time
 
-from conftest import REPO
+from ros_helpers import REPO
 from lgrhp_bags.writer import BagWriter
 
 PEER = str(REPO / "tests" / "dds_peer.py")

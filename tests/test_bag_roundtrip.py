@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from conftest import venv_script, wait_for
+from ros_helpers import venv_script, wait_for
 from msg_fill import Filler, to_plain
 
 CUSTOM_TYPES = ["ContactSurface", "Terrain", "CentroidalState", "CycleStart", "LocalObjective",

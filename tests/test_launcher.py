@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from conftest import REPO, venv_script, wait_for
+from ros_helpers import REPO, venv_script, wait_for
 
 LAUNCHER = str(REPO / "ros_ws" / "launch_graph.sh")
 

@@ -1,0 +1,45 @@
+"""Single TO solves: one step on flat ground and on a 10 deg patch converge, and the plan
+checker finds every residual below tolerance."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planner_helpers import terrain_with_step_slope
+from lgrhp_core.terrain_gen import generate_terrain
+from lgrhp_planner.checker import check_plan, violations
+from lgrhp_planner.rhp import RhpLoop, initial_start
+
+
+@pytest.mark.parametrize("terrain", [generate_terrain("flat", 0), terrain_with_step_slope(10.0)], ids=["flat", "10deg"])
+def test_one_step_converges_and_checks(terrain, baseline1_to):
+    loop = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to)
+    start = initial_start(terrain)
+    report, result = loop.run_cycle(terrain, start, None)
+    assert result.converged, report.message
+    plan = result.plan
+    assert violations(check_plan(plan, terrain)) == {}
+    landing = terrain.surface(start.next_surface_ids[0])
+    assert landing.contains(plan.foot_pos_w[2], tol_m=1e-6)
+    if terrain.name == "step_slope":
+        assert abs(landing.slope_deg - 10.0) < 1e-9
+    # the robot moves toward the goal and stays upright above its feet
+    assert plan.com_pos_w[plan.executed_end_knot, 0] > start.x0[0] + 0.1
+    assert np.all(plan.com_pos_w[:, 2] > 0.4)
+    # a swinging foot carries no force, a standing one carries the weight on average
+    swing = plan.contact_surface_ids[:-1] < 0
+    assert swing.any(axis=0).sum() >= 1
+    total_fz = plan.contact_force_w[:-1, :, 2].sum(axis=1)
+    assert abs(total_fz.mean() - plan.mass_kg * 9.81) < 0.3 * plan.mass_kg * 9.81
+
+
+def test_checker_detects_a_broken_plan(baseline1_to):
+    terrain = generate_terrain("flat", 0)
+    loop = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to)
+    _, result = loop.run_cycle(terrain, initial_start(terrain), None)
+    plan = result.plan
+    plan.com_vel_w[5] += 0.1
+    plan.contact_force_w[3, 0] = [500.0, 0.0, -10.0]
+    plan.contact_pos_w[4, 1, 2] += 0.05
+    bad = violations(check_plan(plan, terrain))
+    assert {"dynamics", "force_bounds", "unilateral", "friction", "surface_plane"} <= set(bad)
