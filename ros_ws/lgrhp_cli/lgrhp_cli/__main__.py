@@ -94,6 +94,22 @@ def _bag_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    if args.what == "planner":
+        from lgrhp_planner.bench import main as bench_main
+
+        return bench_main(args.bench_args)
+    return 2
+
+
+def cmd_polytopes(args: argparse.Namespace) -> int:
+    from lgrhp_planner.kinematics import DATA_FILE, generate
+
+    record = generate(args.samples, args.seed)
+    print(f"wrote {DATA_FILE} ({len(record['b'])} faces from {args.samples} samples)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./lgrhp", description="LG-RHP: online multi-contact planning for Talos.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -129,6 +145,16 @@ def main(argv: list[str] | None = None) -> int:
     play.add_argument("--domain-id", type=int, help="ROS domain id (default: $ROS_DOMAIN_ID or 0)")
     play.add_argument("--start-delay", type=float, default=1.0, help="[s] wait for subscribers before playing")
     bag.set_defaults(func=cmd_bag)
+
+    bench = sub.add_parser("bench", help="benchmarks (print tables, write results under <package>/benchmarks/)")
+    bench.add_argument("what", choices=["planner"])
+    bench.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of the benchmark (--help)")
+    bench.set_defaults(func=cmd_bench)
+
+    poly = sub.add_parser("polytopes", help="regenerate the CoM kinematic polytopes from the Talos model")
+    poly.add_argument("--samples", type=int, default=20000)
+    poly.add_argument("--seed", type=int, default=0)
+    poly.set_defaults(func=cmd_polytopes)
 
     args = parser.parse_args(argv)
     return args.func(args)
