@@ -29,7 +29,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check)
 step "installing pinned packages (requirements.lock)"
-"${pip[@]}" install --quiet "$(grep -E '^pip==' "$root/requirements.lock")"
+"${pip[@]}" install --quiet "$(grep -E '^pip==' "$root/requirements.lock")" 2> >(grep -v "is ignored: it is neither" >&2)
 # (filtered: this machine's pip configuration warns about every absent local index folder)
 "${pip[@]}" install --quiet --progress-bar on -r "$root/requirements.lock" 2> >(grep -v "is ignored: it is neither" >&2)
 step "building lgrhp_msgs"

@@ -32,3 +32,17 @@ def processes(ros_env, tmp_path):
         yield procs
     finally:
         procs.cleanup()
+
+
+@pytest.fixture
+def rcl_node(ros_env):
+    """An in-process rclpy node on the test's own domain."""
+    import rclpy
+
+    rclpy.init()
+    node = rclpy.create_node("lgrhp_test")
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()

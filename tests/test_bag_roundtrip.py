@@ -7,27 +7,12 @@ import subprocess
 import sys
 import time
 
-import pytest
 
 from ros_helpers import venv_script, wait_for
 from msg_fill import Filler, to_plain
 
 CUSTOM_TYPES = ["ContactSurface", "Terrain", "CentroidalState", "CycleStart", "LocalObjective",
                 "CentroidalPlan", "CycleReport", "JointCommand", "TrackingError"]
-
-
-@pytest.fixture
-def rcl_node(ros_env):
-    """An in-process rclpy node on the test's own domain."""
-    import rclpy
-
-    rclpy.init()
-    node = rclpy.create_node("test_publisher")
-    try:
-        yield node
-    finally:
-        node.destroy_node()
-        rclpy.shutdown()
 
 
 def start_recorder(processes, out_dir, name, **params):

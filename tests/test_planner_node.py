@@ -5,22 +5,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
 from ros_helpers import venv_script, wait_for
-
-
-@pytest.fixture
-def rcl(ros_env):
-    import rclpy
-
-    rclpy.init()
-    node = rclpy.create_node("planner_test")
-    try:
-        yield node
-    finally:
-        node.destroy_node()
-        rclpy.shutdown()
 
 
 def _spin_until(node, predicate, timeout_s, what):
@@ -41,7 +27,7 @@ def _latched(node, msg_type, topic):
     return node.create_publisher(msg_type, topic, qos)
 
 
-def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl):
+def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl_node):
     from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT
     from lgrhp_core.ros_conversions import plan_from_msg, terrain_to_msg
     from lgrhp_core.terrain_gen import generate_terrain
@@ -51,14 +37,14 @@ def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl):
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline",
                                           "-p", "prediction_steps:=1", "-p", "max_cycles:=2"])
     plans, reports = [], []
-    rcl.create_subscription(CentroidalPlan, "/lgrhp/plan", plans.append, 10)
-    rcl.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
+    rcl_node.create_subscription(CentroidalPlan, "/lgrhp/plan", plans.append, 10)
+    rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
     terrain = generate_terrain("CS1", 2)
-    pub = _latched(rcl, TerrainMsg, "/lgrhp/terrain")
-    _spin_until(rcl, lambda: pub.get_subscription_count() > 0 and rcl.count_publishers("/lgrhp/cycle_report") > 0,
+    pub = _latched(rcl_node, TerrainMsg, "/lgrhp/terrain")
+    _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0 and rcl_node.count_publishers("/lgrhp/cycle_report") > 0,
                 60, "the planner to start")
     pub.publish(terrain_to_msg(terrain))
-    _spin_until(rcl, lambda: len(reports) >= 2 and len(plans) >= 2, 120, "two cycles")
+    _spin_until(rcl_node, lambda: len(reports) >= 2 and len(plans) >= 2, 120, "two cycles")
     assert [r.status for r in reports] in ([ONLINE, ONLINE], [ONLINE, TIMEOUT], [TIMEOUT, ONLINE], [TIMEOUT, TIMEOUT])
     assert [r.cycle for r in reports] == [0, 1] and all(r.method == "baseline_ph1" for r in reports)
     for msg in plans:
@@ -69,13 +55,13 @@ def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl):
     bad.surfaces[3].vertices_w[2].z = float("nan")
     reports.clear()
     pub.publish(bad)
-    _spin_until(rcl, lambda: reports, 60, "a report on the bad terrain")
+    _spin_until(rcl_node, lambda: reports, 60, "a report on the bad terrain")
     assert reports[0].status == FAILED and "invalid terrain" in reports[0].message and "surface 3" in reports[0].message
     time.sleep(1.0)
     assert planner.poll() is None, "the planner must keep running after bad input"
 
 
-def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl):
+def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
     from lgrhp_core.cycle import FAILED
     from lgrhp_core.ros_conversions import terrain_to_msg
     from lgrhp_core.terrain_gen import generate_terrain
@@ -83,19 +69,19 @@ def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl):
 
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=lgrhp"])
     starts, reports = [], []
-    rcl.create_subscription(CycleStart, "/lgrhp/cycle_start", starts.append, 10)
-    rcl.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
-    answer = rcl.create_publisher(LocalObjective, "/lgrhp/local_objective", 10)
-    pub = _latched(rcl, TerrainMsg, "/lgrhp/terrain")
-    _spin_until(rcl, lambda: pub.get_subscription_count() > 0 and answer.get_subscription_count() > 0, 60, "the planner")
+    rcl_node.create_subscription(CycleStart, "/lgrhp/cycle_start", starts.append, 10)
+    rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
+    answer = rcl_node.create_publisher(LocalObjective, "/lgrhp/local_objective", 10)
+    pub = _latched(rcl_node, TerrainMsg, "/lgrhp/terrain")
+    _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0 and answer.get_subscription_count() > 0, 60, "the planner")
     pub.publish(terrain_to_msg(generate_terrain("CS1", 1)))
-    _spin_until(rcl, lambda: starts, 60, "a cycle start")
+    _spin_until(rcl_node, lambda: starts, 60, "a cycle start")
     assert starts[0].cycle == 0 and starts[0].time_budget_s > 0
     obj = LocalObjective(cycle=starts[0].cycle, swing_foot=starts[0].swing_foot)
     obj.target_state.com_pos_w.x = float("nan")
     obj.phase_durations_s = [0.2, 0.8, 0.2]
     answer.publish(obj)
-    _spin_until(rcl, lambda: reports, 60, "a report")
+    _spin_until(rcl_node, lambda: reports, 60, "a report")
     assert reports[0].status == FAILED and "NaN" in reports[0].message
     assert reports[0].oracle_time_s > 0
     time.sleep(1.0)

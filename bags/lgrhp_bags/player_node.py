@@ -81,15 +81,22 @@ def make_player():
 def main() -> None:
     import rclpy
 
+    from lgrhp_bags.reader import BagError
+
     rclpy.init(args=sys.argv)
     node = make_player()
+    code = 0
     try:
         sent = play(node, node.bag, node.rate, [t for t in node.topics if t], node.start_delay_s,
                     log=node.get_logger().info)
         node.get_logger().info(f"played {sent} messages from {node.bag}")
+    except BagError as exc:
+        node.get_logger().error(str(exc))
+        code = 2
     except KeyboardInterrupt:
         pass
     finally:
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    sys.exit(code)

@@ -51,6 +51,8 @@ def bench_terrain(family: str, seed: int, cycles: int, compiled: dict) -> list[d
     for cycle in range(min(cycles, terrain.episode_steps)):
         results = {}
         for method in ["baseline_ph3", "baseline_ph2", "baseline_ph1", "lgrhp_perfect"]:
+            if method == "lgrhp_perfect" and cycle not in objective:
+                continue  # no ground truth for this cycle: nothing to feed LG-RHP
             warm = history[method][-2] if len(history[method]) >= 2 else None
             report, result = loops[method].run_cycle(terrain, start, warm)
             history[method].append(result)
@@ -70,7 +72,14 @@ def bench_terrain(family: str, seed: int, cycles: int, compiled: dict) -> list[d
 
 
 def _solver_child(queue, name: str, plugin: str, options: dict, cycles: int) -> None:
+    import os
+
     import casadi as ca
+
+    # solvers that fail print their whole input; keep the benchmark's output readable
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
 
     from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_planner.rhp import RhpLoop, initial_start, perfect_objective_provider
@@ -131,7 +140,7 @@ def bench_solvers(cycles: int, cap_s: float) -> list[dict]:
         queue = ctx.Queue()
         proc = ctx.Process(target=_solver_child, args=(queue, name, plugin, options, cycles), daemon=True)
         proc.start()
-        got, end = [], time.monotonic() + cap_s
+        got, end, finished = [], time.monotonic() + cap_s, False
         while time.monotonic() < end:
             try:
                 item = queue.get(timeout=0.5)
@@ -140,14 +149,18 @@ def bench_solvers(cycles: int, cap_s: float) -> list[dict]:
                     break
                 continue
             if item.get("done"):
+                finished = True
                 break
             got.append(item)
             if "error" in item and "cycle" not in item:
+                finished = True
                 break
+        proc.join(timeout=10)
         if proc.is_alive():
             proc.kill()
+            proc.join()
+        if not finished:
             got.append({"solver": name, "error": f"no answer within the {cap_s:.0f} s cap"})
-        proc.join()
         rows.extend(got)
         print(f"  {name}: {len([g for g in got if 'time_s' in g])} cycles solved", flush=True)
     return rows
@@ -177,11 +190,14 @@ def solver_table(rows: list[dict]) -> str:
         ok = [r for r in sel if r.get("success")]
         errors = sorted({r["error"] for r in sel if "error" in r})
         failed = sorted({r["status"] for r in sel if "status" in r and not r.get("success")})
-        t = np.array([r["time_s"] for r in ok]) if ok else np.array([np.nan])
-        its = np.median([r["iterations"] for r in ok]) if ok else float("nan")
         tried = len([r for r in sel if "cycle" in r])
         note = "; ".join(errors + failed)[:150]
-        lines.append(f"| {name} | {len(ok)}/{tried} | {np.nanmedian(t):.3f} | {np.nanmax(t):.3f} | {its:.0f} | {note} |")
+        if ok:
+            t = np.array([r["time_s"] for r in ok])
+            its = np.median([r["iterations"] for r in ok])
+            lines.append(f"| {name} | {len(ok)}/{tried} | {np.median(t):.3f} | {t.max():.3f} | {its:.0f} | {note} |")
+        else:
+            lines.append(f"| {name} | 0/{tried} | - | - | - | {note} |")
     return "\n".join(lines)
 
 

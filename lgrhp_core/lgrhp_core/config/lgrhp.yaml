@@ -43,4 +43,4 @@ planner:
     mumps_pivot_order: 0               # AMD: about 1.7x faster than the default ordering on these KKT systems
     tol: 1.0e-6
     max_iter: 3000
-    wall_time_cap_s: 120.0             # a hard stop against hangs; deadlines are judged from wall time
+    wall_time_cap_s: 30.0              # a hard stop (> 10x any budget): a cycle not converged by then is FAILED

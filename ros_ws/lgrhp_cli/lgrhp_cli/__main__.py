@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lgrhp_cli.graph import launch, new_run_name, repo_root, ros_args
+from lgrhp_cli.graph import launch, new_run_name, repo_root, ros_arg_list, ros_args
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -71,27 +71,17 @@ def cmd_bag(args: argparse.Namespace) -> int:
 
 
 def _bag_play(args: argparse.Namespace) -> int:
+    """Runs the player node (lgrhp-bag-player) on loopback DDS in the chosen domain."""
     from lgrhp_core.rosenv import ros_environment
 
     domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
     log_dir = Path(os.environ.get("ROS_LOG_DIR", repo_root() / "build" / "ros_logs"))
-    os.environ.update(ros_environment(domain, log_dir))
-    import rclpy
-
-    from lgrhp_bags.player_node import play
-
-    rclpy.init(args=["lgrhp-bag-play"])
-    node = rclpy.create_node("bag_player")
-    try:
-        sent = play(node, Path(args.bag), rate=args.rate, topics=args.topics, start_delay_s=args.start_delay)
-        print(f"played {sent} messages (domain id {domain})")
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    params = {"bag": Path(args.bag).resolve(), "rate": float(args.rate), "start_delay_s": float(args.start_delay)}
+    if args.topics:
+        params["topics"] = "[" + ",".join(f"'{t}'" for t in args.topics) + "]"
+    cmd = [str(Path(sys.prefix) / "bin" / "lgrhp-bag-player"), *ros_arg_list(params)]
+    print(f"playing {args.bag} into ROS domain {domain}", flush=True)
+    return subprocess.call(cmd, env=ros_environment(domain, log_dir))
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -15,11 +15,17 @@ def repo_root() -> Path:
     return Path(os.environ.get("LGRHP_ROOT", Path(__file__).resolve().parents[3]))
 
 
+def ros_arg_list(params: dict[str, object]) -> list[str]:
+    """``["--ros-args", "-p", "k:=v", ...]`` for a node's argv."""
+    args = ["--ros-args"] if params else []
+    for k, v in params.items():
+        args += ["-p", f"{k}:={v}"]
+    return args
+
+
 def ros_args(params: dict[str, object]) -> str:
-    """``--ros-args -p k:=v ...`` for a node command line."""
-    if not params:
-        return ""
-    return "--ros-args " + " ".join(f"-p {shlex.quote(f'{k}:={v}')}" for k, v in params.items())
+    """``--ros-args -p k:=v ...`` quoted for a node command line run by a shell."""
+    return " ".join(shlex.quote(a) for a in ros_arg_list(params))
 
 
 @dataclass
