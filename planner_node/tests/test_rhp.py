@@ -75,3 +75,15 @@ def test_bad_objective_is_failed_with_a_clear_message(lgrhp_to):
         loop = RhpLoop(lgrhp_to.form, objective_provider=oracle, compiled=lgrhp_to)
         ep = loop.run_episode(TERRAIN, max_cycles=3)
         assert len(ep.reports) == 1 and ep.reports[0].status == FAILED and words in ep.reports[0].message
+
+
+def test_missing_linear_solver_is_failed_not_success():
+    """Ipopt answers an unavailable linear solver with Invalid_Option and no exception: the
+    loop must judge from the solver's stats and report FAILED."""
+    from lgrhp_planner.to.formulation import Formulation
+
+    form = Formulation(2, "goal", linear_solver="ma57")
+    loop = RhpLoop(form, online=False)
+    report, result = loop.run_cycle(TERRAIN, initial_start(TERRAIN), None)
+    assert report.status == FAILED and not result.converged
+    assert "Invalid_Option" in report.solver_status and result.plan is None
