@@ -32,7 +32,7 @@ def test_bag_play_with_rate_and_filter(processes, ros_env, tmp_path):
     t0 = time.monotonic()
     play = processes.start("play", [sys.executable, "-P", "-m", "lgrhp_cli", "bag", "play", str(tmp_path / "bag"),
                                     "--rate", "2", "--topics", "/test/reports",
-                                    "--domain-id", ros_env["ROS_DOMAIN_ID"], "--start-delay", "1.5"])
+                                    "--domain-id", ros_env["ROS_DOMAIN_ID"], "--start-delay", "4"])
     assert play.wait(timeout=60) == 0, play.log_path.read_text()
     elapsed = time.monotonic() - t0
     assert echo.wait(timeout=30) == 0, echo.log_path.read_text()
@@ -40,4 +40,4 @@ def test_bag_play_with_rate_and_filter(processes, ros_env, tmp_path):
     assert lines == [f"{i} 1 cycle {i}" for i in range(10)]
     assert "played 10 messages" in play.log_path.read_text()  # the other topic was filtered out
     # 9 intervals of 0.2 s at rate 2 take 0.9 s, after the start delay
-    assert elapsed >= 1.5 + 0.9
+    assert elapsed >= 4 + 0.9
