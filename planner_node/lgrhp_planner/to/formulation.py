@@ -223,7 +223,7 @@ class CompiledTO:
                 raise ValueError("LG-RHP needs a local objective")
             values["target_state"] = np.asarray(problem.objective.target_state, dtype=float)
             values["target_contact"] = np.asarray(problem.objective.contact_pos_w, dtype=float)
-        out = np.zeros(self.builder._np)
+        out = np.zeros(self.builder.num_parameters)
         for name, block in self.builder.parameters.items():
             out[block.slice] = values[name]
         return out
@@ -245,6 +245,7 @@ class CompiledTO:
             if problem.objective is not None and s == 0:
                 target = np.asarray(problem.objective.contact_pos_w)
             else:
+                # mid-patch along x, a stance width (0.2 m) beside the other foot
                 target = np.array([surf.centre_w[0], pos[j - 1][1] + side * 0.2, 0.0])
             a1, a2 = surf.coords_from_point(target)
             pos[j] = surf.point_from_coords(np.clip(a1, 0.2, 0.8), np.clip(a2, 0.1, 0.9))

@@ -81,6 +81,10 @@ class NlpBuilder:
     def num_constraints(self) -> int:
         return self._ng
 
+    @property
+    def num_parameters(self) -> int:
+        return self._np
+
     def vectors(self):
         x = ca.vertcat(*self.x)
         p = ca.vertcat(*self.p)
