@@ -92,6 +92,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 2
 
 
+def cmd_datagen(args: argparse.Namespace) -> int:
+    from lgrhp_oracle.datagen import main as datagen_main
+
+    return datagen_main(args.datagen_args)
+
+
 def cmd_polytopes(args: argparse.Namespace) -> int:
     from lgrhp_planner.kinematics import DATA_FILE, generate
 
@@ -140,6 +146,10 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("what", choices=["planner"])
     bench.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of the benchmark (--help)")
     bench.set_defaults(func=cmd_bench)
+
+    datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)")
+    datagen.add_argument("datagen_args", nargs=argparse.REMAINDER, help="options (--help)")
+    datagen.set_defaults(func=cmd_datagen)
 
     poly = sub.add_parser("polytopes", help="regenerate the CoM kinematic polytopes from the Talos model")
     poly.add_argument("--samples", type=int, default=20000)

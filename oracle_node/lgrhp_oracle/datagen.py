@@ -1,0 +1,144 @@
+"""The oracle's data set (``./lgrhp datagen``): rollouts of the 3-step-PH baseline RHP.
+
+Terrains are sampled per family from seeds 0..N-1 and split 80% train / 20% test by seed
+(seed % 5 == 4 is a test terrain). On each training terrain the 3-step-PH baseline is rolled
+out offline (each cycle warm-started from the solution of two cycles before); every executed
+cycle becomes one sample: the cycle's inputs in the world frame (start state, both feet and
+their surfaces, the next surfaces, the goal) and the solved local objective of its executed
+step (x*, p*, T*). Features in the contact-foot frame are computed from these at training
+time, so the raw data does not depend on the feature spec.
+
+One compressed shard per terrain (``<out>/<family>/shard_<seed>.npz``) makes the job
+resumable: existing shards are skipped. ``manifest.json`` records seeds, split, versions and
+counts. Array shapes per shard with M samples and n = ``NEXT_SURFACES`` next surfaces:
+x0 (M, 9), swing_foot (M,), foot_pos_w (M, 2, 3) [left, right], stand_surfaces_w (M, 2, 4, 3)
+[left, right], next_surfaces_w (M, n, 4, 3), goal_com_pos_w (M, 3), target_state (M, 9),
+target_contact_w (M, 3), target_durations_s (M, 3), time_budget_s (M,), solve_time_s (M,), cycle (M,).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dataset"
+NEXT_SURFACES = 4  # the landing surface plus 3 more (the PH of the ground-truth planner)
+DATASET_VERSION = 1
+
+
+def is_test_seed(seed: int) -> bool:
+    return seed % 5 == 4
+
+
+@dataclass(frozen=True)
+class TerrainTask:
+    family: str
+    seed: int
+    out_dir: str
+    max_cycles: int
+
+
+def rollout_terrain(task: TerrainTask) -> dict:
+    """Roll out the ground truth on one terrain and write its shard; returns a summary."""
+    import casadi  # noqa: F401 - imported first in the worker: keeps the solver's threads to itself
+
+    from lgrhp_core import LEFT, RIGHT
+    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.to.formulation import baseline
+
+    t0 = time.time()
+    terrain = generate_terrain(task.family, task.seed)
+    loop = RhpLoop(baseline(3), online=False)
+    cols = {k: [] for k in ("x0", "swing_foot", "foot_pos_w", "stand_surfaces_w", "next_surfaces_w", "goal_com_pos_w",
+                            "target_state", "target_contact_w", "target_durations_s", "time_budget_s", "solve_time_s", "cycle")}
+
+    cycles = min(task.max_cycles, terrain.episode_steps, terrain.num_steps - NEXT_SURFACES + 1)
+    episode = loop.run_episode(terrain, max_cycles=cycles)
+    for start, report, plan in zip(episode.starts, episode.reports, episode.plans):
+        if plan is None:
+            continue  # the failed last cycle of an episode has no solution to learn from
+        cols["x0"].append(start.x0)
+        cols["swing_foot"].append(start.swing_foot)
+        cols["foot_pos_w"].append([start.foot_pos_w[LEFT], start.foot_pos_w[RIGHT]])
+        cols["stand_surfaces_w"].append([terrain.surface(start.foot_surface_ids[f]).vertices_w for f in (LEFT, RIGHT)])
+        cols["next_surfaces_w"].append([terrain.surface(sid).vertices_w for sid in start.next_surface_ids[:NEXT_SURFACES]])
+        cols["goal_com_pos_w"].append(start.goal_com_pos_w)
+        cols["target_state"].append(plan.state(plan.executed_end_knot))
+        cols["target_contact_w"].append(plan.foot_pos_w[2])
+        cols["target_durations_s"].append(plan.phase_durations_s[:3])
+        cols["time_budget_s"].append(start.time_budget_s)
+        cols["solve_time_s"].append(report.solve_time_s)
+        cols["cycle"].append(start.cycle)
+    out = Path(task.out_dir) / task.family
+    out.mkdir(parents=True, exist_ok=True)
+    arrays = {k: np.array(v) for k, v in cols.items()}
+    tmp = out / f"shard_{task.seed:05d}.tmp.npz"
+    np.savez_compressed(tmp, **arrays)
+    tmp.rename(out / f"shard_{task.seed:05d}.npz")
+    return {"family": task.family, "seed": task.seed, "samples": len(cols["cycle"]), "failed": episode.failed,
+            "stop_reason": episode.stop_reason, "wall_s": time.time() - t0}
+
+
+def write_manifest(out_dir: Path, families: dict[str, int], summaries: list[dict]) -> None:
+    import casadi
+
+    from lgrhp_planner.kinematics import DATA_FILE
+
+    manifest_path = out_dir / "manifest.json"
+    old = json.loads(manifest_path.read_text()) if manifest_path.exists() else {"terrains": {}}
+    terrains = old.get("terrains", {})
+    for s in summaries:
+        terrains[f"{s['family']}/{s['seed']}"] = {k: s[k] for k in ("samples", "failed", "stop_reason", "wall_s")}
+    manifest = {
+        "dataset_version": DATASET_VERSION,
+        "command": "./lgrhp datagen " + " ".join(f"--{f.lower()} {n}" for f, n in families.items()),
+        "ground_truth": "baseline RHP with a 3-step prediction horizon, offline, warm start from two cycles before",
+        "split": "seed % 5 == 4 -> test (not rolled out here), else train",
+        "next_surfaces": NEXT_SURFACES,
+        "families": {f: {"seeds": list(range(n)), "test_seeds": [s for s in range(n) if is_test_seed(s)]} for f, n in families.items()},
+        "versions": {"python": platform.python_version(), "casadi": casadi.__version__, "numpy": np.__version__,
+                     "com_polytopes": DATA_FILE.name},
+        "samples": int(sum(v["samples"] for v in terrains.values())),
+        "terrains": dict(sorted(terrains.items())),
+    }
+    manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    import os
+
+    from tqdm import tqdm
+
+    from lgrhp_oracle.executors import LocalPoolExecutor
+
+    parser = argparse.ArgumentParser(prog="./lgrhp datagen", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cs1", type=int, default=100, help="CS1 terrain seeds 0..N-1 (80%% train)")
+    parser.add_argument("--cs2", type=int, default=100, help="CS2 terrain seeds 0..N-1 (80%% train)")
+    parser.add_argument("--max-cycles", type=int, default=28)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--out", type=Path, default=DATA_DIR)
+    args = parser.parse_args(argv)
+    families = {"CS1": args.cs1, "CS2": args.cs2}
+    tasks = [TerrainTask(f, s, str(args.out), args.max_cycles) for f, n in families.items() for s in range(n)
+             if not is_test_seed(s) and not (args.out / f / f"shard_{s:05d}.npz").exists()]
+    args.out.mkdir(parents=True, exist_ok=True)
+    summaries = []
+    samples = 0
+    with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
+        for summary in LocalPoolExecutor(args.workers).map_unordered(rollout_terrain, tasks):
+            summaries.append(summary)
+            samples += summary["samples"]
+            bar.update(1)
+            bar.set_postfix(samples=samples)
+            if len(summaries) % 5 == 0:
+                write_manifest(args.out, families, summaries)
+    write_manifest(args.out, families, summaries)
+    manifest = json.loads((args.out / "manifest.json").read_text())
+    print(f"data set: {manifest['samples']} samples from {len(manifest['terrains'])} training terrains in {args.out}")
+    return 0

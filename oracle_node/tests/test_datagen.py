@@ -1,0 +1,31 @@
+"""Data generation writes resumable shards of ground-truth samples and a manifest."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from lgrhp_core.terrain_gen import generate_terrain
+from lgrhp_oracle.datagen import NEXT_SURFACES, is_test_seed, main
+
+
+def test_tiny_datagen_run_and_resume(tmp_path):
+    assert main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
+    shards = sorted((tmp_path / "CS1").glob("shard_*.npz"))
+    assert [p.name for p in shards] == ["shard_00000.npz", "shard_00001.npz"]
+    d = np.load(shards[0])
+    assert d["x0"].shape == (2, 9) and d["next_surfaces_w"].shape == (2, NEXT_SURFACES, 4, 3)
+    terrain = generate_terrain("CS1", 0)
+    # the first sample starts from rest on the start patches and lands on the first step's surface
+    np.testing.assert_allclose(d["x0"][0, 3:], 0.0)
+    landing = terrain.surface(terrain.sequence[2][1])
+    assert landing.contains(d["target_contact_w"][0], tol_m=1e-6)
+    np.testing.assert_allclose(d["next_surfaces_w"][0, 0], landing.vertices_w)
+    # each cycle starts where the previous target state ended
+    np.testing.assert_allclose(d["x0"][1], d["target_state"][0], atol=1e-9)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["samples"] == 4 and set(manifest["terrains"]) == {"CS1/0", "CS1/1"}
+    mtime = shards[0].stat().st_mtime_ns
+    assert main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
+    assert shards[0].stat().st_mtime_ns == mtime  # resumed: nothing recomputed
+    assert is_test_seed(4) and not is_test_seed(3)
