@@ -123,9 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--run-dir", help="where logs go (default build/runs/NAME)")
     run.set_defaults(func=cmd_run)
 
-    test = sub.add_parser("test", help="run the test suite (pytest; extra arguments go to pytest)")
-    test.add_argument("pytest_args", nargs=argparse.REMAINDER)
-    test.set_defaults(func=cmd_test)
+    test = sub.add_parser("test", help="run the test suite (pytest; extra arguments go to pytest)", add_help=False)
+    test.set_defaults(func=cmd_test, pytest_args=[])
 
     setup = sub.add_parser("setup", help="set up the environment only")
     setup.set_defaults(func=cmd_setup)
@@ -142,21 +141,25 @@ def main(argv: list[str] | None = None) -> int:
     play.add_argument("--start-delay", type=float, default=1.0, help="[s] wait for subscribers before playing")
     bag.set_defaults(func=cmd_bag)
 
-    bench = sub.add_parser("bench", help="benchmarks (print tables, write results under <package>/benchmarks/)")
-    bench.add_argument("what", choices=["planner"])
-    bench.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of the benchmark (--help)")
-    bench.set_defaults(func=cmd_bench)
+    bench = sub.add_parser("bench", help="benchmarks (print tables, write results under <package>/benchmarks/)", add_help=False)
+    bench.add_argument("what", choices=["planner"], help="which benchmark; its own options follow (--help)")
+    bench.set_defaults(func=cmd_bench, bench_args=[])
 
-    datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)")
-    datagen.add_argument("datagen_args", nargs=argparse.REMAINDER, help="options (--help)")
-    datagen.set_defaults(func=cmd_datagen)
+    datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)", add_help=False)
+    datagen.set_defaults(func=cmd_datagen, datagen_args=[])
 
     poly = sub.add_parser("polytopes", help="regenerate the CoM kinematic polytopes from the Talos model")
     poly.add_argument("--samples", type=int, default=20000)
     poly.add_argument("--seed", type=int, default=0)
     poly.set_defaults(func=cmd_polytopes)
 
-    args = parser.parse_args(argv)
+    # options after a pass-through command (test, bench, datagen) belong to that command
+    args, extra = parser.parse_known_args(argv)
+    passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args"}.get(args.command)
+    if extra:
+        if passthrough is None:
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        setattr(args, passthrough, getattr(args, passthrough) + extra)
     return args.func(args)
 
 
