@@ -20,6 +20,7 @@ class DomainIdLease:
     released or the process exits. Use as a context manager or call ``release()``."""
 
     def __init__(self, preferred: int | None = None) -> None:
+        self._fd: int | None = None
         lock_dir = Path(tempfile.gettempdir()) / "lgrhp-domain-ids"
         lock_dir.mkdir(exist_ok=True)
         candidates = list(DOMAIN_ID_RANGE)

@@ -32,11 +32,11 @@ def example_robot_data_dir() -> Path:
     except importlib.metadata.PackageNotFoundError as exc:
         raise RobotDataError("the 'example-robot-data' package is not installed (run ./lgrhp setup)") from exc
     for f in dist.files or []:
-        parts = Path(str(f)).parts
-        if "example-robot-data" in parts and parts[-1].endswith(".urdf"):
-            full = Path(dist.locate_file(f))
-            idx = len(parts) - 1 - parts[::-1].index("example-robot-data")
-            return full.parents[len(parts) - 1 - idx]
+        path = Path(dist.locate_file(f))
+        if path.suffix == ".urdf" and "example-robot-data" in path.parts:
+            while path.name != "example-robot-data":
+                path = path.parent
+            return path.parent
     raise RobotDataError("example-robot-data is installed but holds no URDF files")
 
 
