@@ -1,0 +1,85 @@
+"""The oracle's inputs and outputs in the contact-foot frame (feature spec version 1).
+
+Frame: origin at the stance foot (the foot that does not swing in the cycle), axes of its
+surface (:class:`lgrhp_core.frames.ContactFrame`): features do not change when the whole
+scene is translated and rotated about the vertical.
+
+Input (``input_size``): swing foot one-hot (2: left, right), x0 = [c, c_dot, L] (9), the left
+and right foot positions (6), the 2 standing surfaces and the next ``num_next`` surfaces as 4
+vertices each (12 per surface), the goal CoM position (3).
+Output (14): x* (9) in the frame, (a1, a2) of p* on the target surface (the first next
+surface: p* = v0 + a1 (v1 - v0) + a2 (v3 - v0)), T* (3) [s].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.frames import ContactFrame
+from lgrhp_core.terrain import ContactSurface
+
+FEATURE_SPEC_VERSION = 1
+OUTPUT_SIZE = 14
+
+
+def input_size(num_next: int) -> int:
+    return 2 + 9 + 6 + 12 * (2 + num_next) + 3
+
+
+@dataclass(frozen=True)
+class OracleInput:
+    """One cycle's inputs in the world frame. ``stand_surfaces_w`` (2, 4, 3) [left, right],
+    ``next_surfaces_w`` (n, 4, 3), ``foot_pos_w`` (2, 3) [left, right]."""
+
+    swing_foot: int
+    x0: np.ndarray
+    foot_pos_w: np.ndarray
+    stand_surfaces_w: np.ndarray
+    next_surfaces_w: np.ndarray
+    goal_com_pos_w: np.ndarray
+
+    def frame(self) -> ContactFrame:
+        stance = RIGHT if self.swing_foot == LEFT else LEFT
+        surface = ContactSurface(self.stand_surfaces_w[stance])
+        return ContactFrame.on_surface(surface, self.foot_pos_w[stance])
+
+    def target_surface(self) -> ContactSurface:
+        return ContactSurface(self.next_surfaces_w[0])
+
+
+def input_features(inp: OracleInput) -> np.ndarray:
+    """(input_size,) features of one cycle."""
+    f = inp.frame()
+    x0 = np.asarray(inp.x0, dtype=float)
+    one_hot = np.eye(2)[inp.swing_foot]
+    surfaces = np.concatenate([inp.stand_surfaces_w, inp.next_surfaces_w], axis=0)
+    return np.concatenate([
+        one_hot,
+        f.point_to_frame(x0[0:3]), f.vector_to_frame(x0[3:6]), f.vector_to_frame(x0[6:9]),
+        f.point_to_frame(inp.foot_pos_w).ravel(),
+        f.point_to_frame(surfaces).ravel(),
+        f.point_to_frame(inp.goal_com_pos_w),
+    ])
+
+
+def output_targets(inp: OracleInput, target_state: np.ndarray, contact_w: np.ndarray, durations_s: np.ndarray) -> np.ndarray:
+    """(14,) training targets from a world-frame local objective."""
+    f = inp.frame()
+    x = np.asarray(target_state, dtype=float)
+    a1, a2 = inp.target_surface().coords_from_point(contact_w)
+    return np.concatenate([f.point_to_frame(x[0:3]), f.vector_to_frame(x[3:6]), f.vector_to_frame(x[6:9]),
+                           [a1, a2], np.asarray(durations_s, dtype=float)])
+
+
+def decode_outputs(inp: OracleInput, out: np.ndarray, duration_bounds: np.ndarray):
+    """World-frame (x*, p*, T*) from a network output, with a1, a2 clamped to [0, 1] and
+    durations to ``duration_bounds`` (3, 2)."""
+    f = inp.frame()
+    out = np.asarray(out, dtype=float)
+    x = np.concatenate([f.point_to_world(out[0:3]), f.vector_to_world(out[3:6]), f.vector_to_world(out[6:9])])
+    a1, a2 = np.clip(out[9:11], 0.0, 1.0)
+    contact = inp.target_surface().point_from_coords(a1, a2)
+    durations = np.clip(out[11:14], duration_bounds[:, 0], duration_bounds[:, 1])
+    return x, contact, durations
