@@ -98,6 +98,12 @@ def cmd_datagen(args: argparse.Namespace) -> int:
     return datagen_main(args.datagen_args)
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from lgrhp_oracle.train import main as train_main
+
+    return train_main(args.train_args)
+
+
 def cmd_polytopes(args: argparse.Namespace) -> int:
     from lgrhp_planner.kinematics import DATA_FILE, generate
 
@@ -148,6 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)", add_help=False)
     datagen.set_defaults(func=cmd_datagen, datagen_args=[])
 
+    train = sub.add_parser("train", help="train the oracles (one per terrain family) on the data set", add_help=False)
+    train.set_defaults(func=cmd_train, train_args=[])
+
     poly = sub.add_parser("polytopes", help="regenerate the CoM kinematic polytopes from the Talos model")
     poly.add_argument("--samples", type=int, default=20000)
     poly.add_argument("--seed", type=int, default=0)
@@ -155,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # options after a pass-through command (test, bench, datagen) belong to that command
     args, extra = parser.parse_known_args(argv)
-    passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args"}.get(args.command)
+    passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")

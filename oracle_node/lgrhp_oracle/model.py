@@ -1,0 +1,90 @@
+"""The oracle network (4 hidden layers of 256 units, ReLU, torch) and its checkpoints.
+
+A checkpoint carries everything needed to use it: the weights, the input/output
+normalisation, the feature spec version, the terrain family, and the hash of the data
+manifest it was trained from. Loading checks all of it and fails with a clear message.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OUTPUT_SIZE
+
+HIDDEN_LAYERS = 4
+HIDDEN_UNITS = 256
+
+
+class CheckpointError(RuntimeError):
+    """A missing, corrupt or mismatched oracle checkpoint."""
+
+
+def make_network(input_size: int, output_size: int = OUTPUT_SIZE):
+    import torch.nn as nn
+
+    layers, width = [], input_size
+    for _ in range(HIDDEN_LAYERS):
+        layers += [nn.Linear(width, HIDDEN_UNITS), nn.ReLU()]
+        width = HIDDEN_UNITS
+    layers.append(nn.Linear(width, output_size))
+    return nn.Sequential(*layers)
+
+
+def manifest_hash(manifest_path: Path) -> str:
+    return hashlib.sha256(Path(manifest_path).read_bytes()).hexdigest()[:16]
+
+
+@dataclass
+class Oracle:
+    """A trained oracle: ``predict(features (N, in)) -> outputs (N, 14)`` in physical units."""
+
+    network: object
+    in_mean: np.ndarray
+    in_std: np.ndarray
+    out_mean: np.ndarray
+    out_std: np.ndarray
+    metadata: dict
+
+    def predict(self, features: np.ndarray) -> np.ndarray:
+        import torch
+
+        x = (np.atleast_2d(features) - self.in_mean) / self.in_std
+        with torch.no_grad():
+            y = self.network(torch.as_tensor(x, dtype=torch.float32)).numpy()
+        return y * self.out_std + self.out_mean
+
+    def save(self, path: Path) -> None:
+        import torch
+
+        torch.save({"state_dict": self.network.state_dict(), "in_mean": self.in_mean, "in_std": self.in_std,
+                    "out_mean": self.out_mean, "out_std": self.out_std, "metadata": self.metadata}, path)
+
+
+def load_oracle(path: Path, family: str | None = None, manifest: Path | None = None) -> Oracle:
+    """Load a checkpoint; raises CheckpointError if it is missing, unreadable, of another
+    feature spec, another terrain family, or (when ``manifest`` is given) other data."""
+    import torch
+
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"oracle checkpoint not found: {path} (train one with ./lgrhp train)")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        meta = ckpt["metadata"]
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same fault for the user
+        raise CheckpointError(f"oracle checkpoint {path} is unreadable: {exc}") from None
+    if meta.get("feature_spec_version") != FEATURE_SPEC_VERSION:
+        raise CheckpointError(f"oracle checkpoint {path} uses feature spec {meta.get('feature_spec_version')}, "
+                              f"this code computes spec {FEATURE_SPEC_VERSION}: retrain")
+    if family is not None and meta.get("family") != family:
+        raise CheckpointError(f"oracle checkpoint {path} is for terrain family {meta.get('family')}, not {family}")
+    if manifest is not None and meta.get("data_manifest_hash") != manifest_hash(manifest):
+        raise CheckpointError(f"oracle checkpoint {path} was trained on other data than {manifest}")
+    net = make_network(int(meta["input_size"]))
+    net.load_state_dict(ckpt["state_dict"])
+    net.eval()
+    return Oracle(net, ckpt["in_mean"], ckpt["in_std"], ckpt["out_mean"], ckpt["out_std"], meta)

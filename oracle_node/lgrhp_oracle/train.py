@@ -1,0 +1,121 @@
+"""Training one oracle per terrain family (``./lgrhp train``).
+
+Samples from the data set's shards become (features, targets) in the contact-foot frame;
+a seeded 90/10 split by terrain gives training and validation sets; Adam on the MSE of the
+normalised outputs with early stopping on the validation loss; the best network is saved
+with its metadata (:mod:`lgrhp_oracle.model`).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lgrhp_oracle.datagen import DATA_DIR
+from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, input_size, output_targets
+from lgrhp_oracle.model import Oracle, make_network, manifest_hash
+
+CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
+
+
+def load_samples(data_dir: Path, family: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(features (N, in), targets (N, 14), terrain seed (N,)) of a family."""
+    xs, ys, seeds = [], [], []
+    shards = sorted((Path(data_dir) / family).glob("shard_*.npz"))
+    if not shards:
+        raise FileNotFoundError(f"no {family} shards in {data_dir} (run ./lgrhp datagen)")
+    for shard in shards:
+        d = np.load(shard)
+        seed = int(shard.stem.split("_")[1])
+        for i in range(len(d["cycle"])):
+            inp = OracleInput(int(d["swing_foot"][i]), d["x0"][i], d["foot_pos_w"][i], d["stand_surfaces_w"][i],
+                              d["next_surfaces_w"][i], d["goal_com_pos_w"][i])
+            xs.append(input_features(inp))
+            ys.append(output_targets(inp, d["target_state"][i], d["target_contact_w"][i], d["target_durations_s"][i]))
+            seeds.append(seed)
+    return np.array(xs), np.array(ys), np.array(seeds)
+
+
+def untrained_and_trained_loss(oracle: Oracle, x: np.ndarray, y: np.ndarray) -> float:
+    """MSE of normalised outputs."""
+    pred = oracle.predict(x)
+    return float(np.mean(((pred - y) / oracle.out_std) ** 2))
+
+
+def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifest: Path | None,
+          epochs: int = 300, patience: int = 30, lr: float = 1e-3, batch: int = 256, seed: int = 0,
+          log=print) -> tuple[Oracle, dict]:
+    import torch
+
+    torch.manual_seed(seed)
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(seed)
+    unique = np.unique(groups)
+    val_groups = set(rng.choice(unique, size=max(1, len(unique) // 10), replace=False).tolist())
+    val = np.array([g in val_groups for g in groups])
+    if val.all():
+        val[: len(val) // 2] = False
+    in_mean, in_std = x[~val].mean(0), x[~val].std(0) + 1e-6
+    out_mean, out_std = y[~val].mean(0), y[~val].std(0) + 1e-6
+    xt = torch.as_tensor((x - in_mean) / in_std, dtype=torch.float32)
+    yt = torch.as_tensor((y - out_mean) / out_std, dtype=torch.float32)
+    net = make_network(x.shape[1])
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    lossf = torch.nn.MSELoss()
+    tr_idx = np.flatnonzero(~val)
+    va = torch.as_tensor(np.flatnonzero(val))
+
+    def val_loss() -> float:
+        net.eval()
+        with torch.no_grad():
+            return float(lossf(net(xt[va]), yt[va]))
+
+    initial = val_loss()
+    best, best_state, since, history = initial, {k: v.clone() for k, v in net.state_dict().items()}, 0, []
+    for epoch in range(epochs):
+        net.train()
+        perm = rng.permutation(tr_idx)
+        for i in range(0, len(perm), batch):
+            idx = torch.as_tensor(perm[i:i + batch])
+            opt.zero_grad()
+            loss = lossf(net(xt[idx]), yt[idx])
+            loss.backward()
+            opt.step()
+        v = val_loss()
+        history.append(v)
+        if v < best - 1e-6:
+            best, best_state, since = v, {k: t.clone() for k, t in net.state_dict().items()}, 0
+        else:
+            since += 1
+            if since >= patience:
+                break
+    net.load_state_dict(best_state)
+    net.eval()
+    meta = {"feature_spec_version": FEATURE_SPEC_VERSION, "family": family, "input_size": int(x.shape[1]),
+            "data_manifest_hash": manifest_hash(manifest) if manifest and Path(manifest).exists() else "",
+            "samples_train": int((~val).sum()), "samples_val": int(val.sum()), "epochs": len(history),
+            "val_loss_initial": initial, "val_loss_best": best, "trained": time.strftime("%Y-%m-%d %H:%M:%S")}
+    log(f"{family}: {meta['samples_train']} train / {meta['samples_val']} val samples, {len(history)} epochs, "
+        f"validation loss {initial:.4f} (untrained) -> {best:.4f}")
+    return Oracle(net, in_mean, in_std, out_mean, out_std, meta), {"val_history": history}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="./lgrhp train", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data", type=Path, default=DATA_DIR)
+    parser.add_argument("--families", nargs="+", default=["CS1", "CS2"])
+    parser.add_argument("--epochs", type=int, default=300)
+    parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for family in args.families:
+        x, y, groups = load_samples(args.data, family)
+        oracle, info = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs)
+        path = args.out / f"oracle_{family}.pt"
+        oracle.save(path)
+        (args.out / f"oracle_{family}.json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
+        print(f"wrote {path}")
+    return 0
