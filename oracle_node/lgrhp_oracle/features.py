@@ -83,3 +83,23 @@ def decode_outputs(inp: OracleInput, out: np.ndarray, duration_bounds: np.ndarra
     contact = inp.target_surface().point_from_coords(a1, a2)
     durations = np.clip(out[11:14], duration_bounds[:, 0], duration_bounds[:, 1])
     return x, contact, durations
+
+
+def input_from_start(start, terrain, num_next: int) -> OracleInput:
+    """The OracleInput of a cycle start (lgrhp_core.cycle.CycleStart) on a terrain; raises
+    ValueError naming the fault (NaN state, unknown surface, too few next surfaces)."""
+    x0 = np.asarray(start.x0, dtype=float)
+    if x0.shape != (9,) or not np.all(np.isfinite(x0)):
+        raise ValueError(f"cycle {start.cycle}: start state is not 9 finite numbers: {x0}")
+    for foot in (LEFT, RIGHT):
+        if not np.all(np.isfinite(start.foot_pos_w[foot])):
+            raise ValueError(f"cycle {start.cycle}: foot position is not finite")
+    ids = [start.foot_surface_ids[LEFT], start.foot_surface_ids[RIGHT], *start.next_surface_ids[:num_next]]
+    for sid in ids:
+        if not 0 <= sid < len(terrain.surfaces):
+            raise ValueError(f"cycle {start.cycle}: unknown surface {sid} (terrain {terrain.name} has {len(terrain.surfaces)})")
+    if len(start.next_surface_ids) < num_next:
+        raise ValueError(f"cycle {start.cycle}: {len(start.next_surface_ids)} next surfaces, the oracle needs {num_next}")
+    return OracleInput(int(start.swing_foot), x0, np.array([start.foot_pos_w[LEFT], start.foot_pos_w[RIGHT]], dtype=float),
+                       np.array([terrain.surface(s).vertices_w for s in ids[:2]]),
+                       np.array([terrain.surface(s).vertices_w for s in ids[2:]]), np.asarray(start.goal_com_pos_w, dtype=float))

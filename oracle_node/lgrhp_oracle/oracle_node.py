@@ -1,0 +1,77 @@
+"""oracle_node: answers each /lgrhp/cycle_start with the /lgrhp/local_objective of that cycle.
+
+It loads the checkpoint of the terrain's family when a terrain arrives (parameter
+``checkpoint_dir``, default the committed ``oracle_node/data/checkpoints``, or an explicit
+``checkpoint`` file). Bad input (NaN state, unknown surface, no terrain or checkpoint yet)
+is logged and gets no objective; the node keeps running.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def make_oracle_node():
+    import torch
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from lgrhp_core import ros_conversions as conv
+    from lgrhp_core.terrain import TerrainError
+    from lgrhp_msgs.msg import CycleStart, LocalObjective, Terrain as TerrainMsg
+    from lgrhp_oracle.model import CheckpointError, load_oracle
+    from lgrhp_oracle.predict import predict_objective
+    from lgrhp_oracle.train import CHECKPOINT_DIR
+
+    torch.set_num_threads(1)  # shares the cores with the solver and the simulator
+
+    class OracleNode(Node):
+        def __init__(self) -> None:
+            super().__init__("oracle")
+            self.checkpoint = self.declare_parameter("checkpoint", "").value
+            self.checkpoint_dir = Path(self.declare_parameter("checkpoint_dir", str(CHECKPOINT_DIR)).value)
+            self.terrain, self.oracle = None, None
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(TerrainMsg, "/lgrhp/terrain", self._on_terrain, latched)
+            self.create_subscription(CycleStart, "/lgrhp/cycle_start", self._on_start, 10)
+            self.pub = self.create_publisher(LocalObjective, "/lgrhp/local_objective", 10)
+            self.get_logger().info("waiting for a terrain")
+
+        def _on_terrain(self, msg) -> None:
+            try:
+                terrain = conv.terrain_from_msg(msg)
+            except TerrainError as exc:
+                self.get_logger().error(f"invalid terrain '{msg.name}': {exc}")
+                return
+            family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
+            path = Path(self.checkpoint) if self.checkpoint else self.checkpoint_dir / f"oracle_{family}.pt"
+            try:
+                self.oracle = load_oracle(path, family=None if self.checkpoint else family)
+            except CheckpointError as exc:
+                self.get_logger().error(str(exc))
+                self.oracle = None
+                return
+            self.terrain = terrain
+            self.get_logger().info(f"terrain {terrain.name}: using {path.name} ({self.oracle.metadata.get('family')})")
+
+        def _on_start(self, msg) -> None:
+            if self.terrain is None or self.oracle is None:
+                self.get_logger().error(f"cycle {msg.cycle}: no terrain or no oracle checkpoint yet; no objective")
+                return
+            start = conv.cycle_start_from_msg(msg)
+            try:
+                objective, elapsed = predict_objective(self.oracle, self.terrain, start)
+            except ValueError as exc:
+                self.get_logger().error(f"no objective: {exc}")
+                return
+            surface = self.terrain.surface(start.next_surface_ids[0])
+            self.pub.publish(conv.objective_to_msg(start.cycle, start.swing_foot, objective, surface, elapsed,
+                                                   self.get_clock().now().to_msg()))
+
+    return OracleNode()
+
+
+def main() -> None:
+    from lgrhp_core.ros_runtime import run_node
+
+    sys.exit(run_node(make_oracle_node))

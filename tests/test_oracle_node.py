@@ -1,0 +1,74 @@
+"""oracle_node in its own process answers cycle starts over DDS, and survives bad input."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ros_helpers import venv_script
+
+
+def _spin_until(node, predicate, timeout_s):
+    import rclpy
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if predicate():
+            return True
+    return False
+
+
+def _checkpoint(path):
+    """A valid checkpoint of an untrained network: the node's I/O does not depend on training."""
+    from lgrhp_oracle.datagen import NEXT_SURFACES
+    from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OUTPUT_SIZE, input_size
+    from lgrhp_oracle.model import Oracle, make_network
+
+    n = input_size(NEXT_SURFACES)
+    Oracle(make_network(n), np.zeros(n), np.ones(n), np.r_[np.zeros(9), 0.5, 0.5, 0.2, 0.9, 0.2], np.ones(OUTPUT_SIZE),
+           {"feature_spec_version": FEATURE_SPEC_VERSION, "family": "CS1", "input_size": n}).save(path)
+
+
+def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from lgrhp_core.ros_conversions import cycle_start_to_msg, terrain_to_msg, xyz
+    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_msgs.msg import CycleStart, LocalObjective, Terrain as TerrainMsg
+    from lgrhp_planner.rhp import initial_start
+
+    _checkpoint(tmp_path / "oracle.pt")
+    oracle = processes.start("oracle", [venv_script("lgrhp-oracle"), "--ros-args", "-p", f"checkpoint:={tmp_path / 'oracle.pt'}"])
+    answers = []
+    rcl_node.create_subscription(LocalObjective, "/lgrhp/local_objective", answers.append, 10)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    terrain_pub = rcl_node.create_publisher(TerrainMsg, "/lgrhp/terrain", latched)
+    start_pub = rcl_node.create_publisher(CycleStart, "/lgrhp/cycle_start", 10)
+    assert _spin_until(rcl_node, lambda: start_pub.get_subscription_count() > 0 and terrain_pub.get_subscription_count() > 0, 60)
+    terrain = generate_terrain("CS1", 4)
+    terrain_pub.publish(terrain_to_msg(terrain))
+    time.sleep(2.0)  # the node loads the checkpoint for the terrain
+
+    start = initial_start(terrain)
+    start.cycle = 3
+    start_pub.publish(cycle_start_to_msg(start))
+    assert _spin_until(rcl_node, lambda: answers, 30), oracle.log_path.read_text()
+    obj = answers[0]
+    assert obj.cycle == 3 and obj.swing_foot == start.swing_foot
+    target = terrain.surface(start.next_surface_ids[0])
+    assert obj.target_surface_id == target.surface_id and target.contains(xyz(obj.contact_pos_w), tol_m=1e-6)
+    assert 0 <= obj.a1 <= 1 and 0 <= obj.a2 <= 1 and 0 < obj.inference_time_s < 0.1
+    assert 0.05 - 1e-9 <= obj.phase_durations_s[0] <= 0.5 + 1e-9 and 0.7 - 1e-9 <= obj.phase_durations_s[1] <= 1.2 + 1e-9
+
+    answers.clear()
+    bad = cycle_start_to_msg(start)
+    bad.cycle = 4
+    bad.state.com_pos_w.z = float("nan")
+    start_pub.publish(bad)
+    assert not _spin_until(rcl_node, lambda: answers, 2.0)
+    assert oracle.poll() is None
+    assert "start state is not 9 finite numbers" in oracle.log_path.read_text()
+    start.cycle = 5
+    start_pub.publish(cycle_start_to_msg(start))
+    assert _spin_until(rcl_node, lambda: answers, 30) and answers[0].cycle == 5
