@@ -104,6 +104,12 @@ def cmd_train(args: argparse.Namespace) -> int:
     return train_main(args.train_args)
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from lgrhp_oracle.evaluate import main as evaluate_main
+
+    return evaluate_main(args.evaluate_args)
+
+
 def cmd_polytopes(args: argparse.Namespace) -> int:
     from lgrhp_planner.kinematics import DATA_FILE, generate
 
@@ -157,6 +163,9 @@ def main(argv: list[str] | None = None) -> int:
     train = sub.add_parser("train", help="train the oracles (one per terrain family) on the data set", add_help=False)
     train.set_defaults(func=cmd_train, train_args=[])
 
+    evaluate = sub.add_parser("evaluate", help="LG-RHP against the baseline on held-out terrains", add_help=False)
+    evaluate.set_defaults(func=cmd_evaluate, evaluate_args=[])
+
     poly = sub.add_parser("polytopes", help="regenerate the CoM kinematic polytopes from the Talos model")
     poly.add_argument("--samples", type=int, default=20000)
     poly.add_argument("--seed", type=int, default=0)
@@ -164,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # options after a pass-through command (test, bench, datagen) belong to that command
     args, extra = parser.parse_known_args(argv)
-    passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args"}.get(args.command)
+    passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
+                   "evaluate": "evaluate_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
