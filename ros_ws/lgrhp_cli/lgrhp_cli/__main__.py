@@ -27,8 +27,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         "planner": f"lgrhp-planner {ros_args(planner)}",
     }
     if args.method == "lgrhp":
-        print("lgrhp run: LG-RHP needs the oracle node, which does not exist yet; use --method baseline", file=sys.stderr)
-        return 2
+        from lgrhp_oracle.train import CHECKPOINT_DIR
+
+        family = "CS2" if args.family == "CS2" else "CS1"
+        if not (CHECKPOINT_DIR / f"oracle_{family}.pt").exists():
+            print(f"lgrhp run: no oracle checkpoint {CHECKPOINT_DIR / f'oracle_{family}.pt'} (./lgrhp train)", file=sys.stderr)
+            return 2
+        nodes["oracle"] = "lgrhp-oracle"
     print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; logs in {run_dir / 'logs'}", flush=True)
     result = launch(nodes, run_dir, duration_s=args.duration)
     bag = bag_dir / name
