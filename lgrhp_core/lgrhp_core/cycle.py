@@ -9,6 +9,14 @@ import numpy as np
 from lgrhp_core.terrain import ContactSurface
 
 ONLINE, TIMEOUT, FAILED = 0, 1, 2
+
+
+def phase_duration_bounds(num_steps: int = 1) -> np.ndarray:
+    """(3 num_steps, 2) [lo, hi] [s] per phase (pre-swing, swing, landing of each step), from the config."""
+    from lgrhp_core.config import load_config
+
+    pc = load_config()["planner"]
+    return np.array([pc["double_support_s"], pc["swing_s"], pc["double_support_s"]] * num_steps, dtype=float)
 STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
 
 

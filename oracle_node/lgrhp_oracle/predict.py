@@ -3,29 +3,19 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
-from lgrhp_core.config import load_config
-from lgrhp_core.cycle import CycleStart, LocalObjective
+from lgrhp_core.cycle import CycleStart, LocalObjective, phase_duration_bounds
 from lgrhp_core.terrain import Terrain
 from lgrhp_oracle.datagen import NEXT_SURFACES
 from lgrhp_oracle.features import decode_outputs, input_features, input_from_start
 from lgrhp_oracle.model import Oracle
-
-
-def duration_bounds() -> np.ndarray:
-    pc = load_config()["planner"]
-    return np.array([pc["double_support_s"], pc["swing_s"], pc["double_support_s"]], dtype=float)
-
 
 def predict_objective(oracle: Oracle, terrain: Terrain, start: CycleStart) -> tuple[LocalObjective, float]:
     """(objective, inference time [s]); raises ValueError on bad input."""
     t0 = time.perf_counter()
     inp = input_from_start(start, terrain, NEXT_SURFACES)
     out = oracle.predict(input_features(inp))[0]
-    x, p, t = decode_outputs(inp, out, duration_bounds())
+    x, p, t = decode_outputs(inp, out, phase_duration_bounds())
     return LocalObjective(x, p, t), time.perf_counter() - t0
-
 
 def oracle_provider(oracle: Oracle, terrain: Terrain):
     """An RhpLoop objective provider backed by the learned oracle."""

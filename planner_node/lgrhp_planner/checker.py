@@ -14,6 +14,7 @@ import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
+from lgrhp_core.cycle import phase_duration_bounds
 from lgrhp_core.frames import ContactFrame
 from lgrhp_core.plan import Plan
 from lgrhp_core.terrain import Terrain
@@ -35,12 +36,11 @@ def check_plan(plan: Plan, terrain: Terrain, duration_bounds: np.ndarray | None 
     mu = float(cfg["contact"]["friction_coefficient"])
     g = np.array(cfg["contact"]["gravity_mps2"], dtype=float)
     limit = float(cfg["contact"]["force_component_limit_n"])
-    pc = cfg["planner"]
     res = {k: 0.0 for k in DEFAULT_TOLERANCES}
     K, nk = plan.num_knots, plan.knots_per_phase
     T = plan.phase_durations_s
     if duration_bounds is None:
-        duration_bounds = np.array([pc["double_support_s"], pc["swing_s"], pc["double_support_s"]] * plan.num_steps)
+        duration_bounds = phase_duration_bounds(plan.num_steps)
 
     # timing: knot times follow the phase durations, durations within bounds
     tau = np.repeat(T / nk, nk)

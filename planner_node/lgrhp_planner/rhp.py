@@ -24,7 +24,7 @@ import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
-from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective
+from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective, phase_duration_bounds
 from lgrhp_core.plan import Plan
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import Terrain
@@ -118,9 +118,7 @@ class RhpLoop:
                 t_start = time.perf_counter()
                 if objective is None:
                     raise ValueError("no local objective for this cycle")
-                bounds_cfg = load_config()["planner"]
-                bounds = np.array([bounds_cfg["double_support_s"], bounds_cfg["swing_s"], bounds_cfg["double_support_s"]])
-                objective.validate(terrain.surface(start.next_surface_ids[0]), bounds)
+                objective.validate(terrain.surface(start.next_surface_ids[0]), phase_duration_bounds())
             problem = self.problem(terrain, start, objective)
             result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm)
             message = result.message

@@ -10,6 +10,7 @@ import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
+from lgrhp_core.cycle import phase_duration_bounds
 from lgrhp_core.frames import ContactFrame
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import ContactSurface
@@ -174,8 +175,7 @@ class CompiledTO:
     def duration_bounds(self, problem: CycleProblem, eps: float | None = None) -> np.ndarray:
         """(3S, 2) [lo, hi] per phase: the TO's bounds, for LG-RHP intersected with
         (1 - eps) T* .. (1 + eps) T* on the executed step."""
-        ds, ss = self.cfg["double_support_s"], self.cfg["swing_s"]
-        base = np.array([ds, ss, ds] * self.sch.num_steps, dtype=float)
+        base = phase_duration_bounds(self.sch.num_steps)
         if problem.objective is not None and eps is not None:
             t = np.clip(np.asarray(problem.objective.phase_durations_s, dtype=float), base[:3, 0], base[:3, 1])
             lo = np.maximum(base[:3, 0], (1 - eps) * t)
