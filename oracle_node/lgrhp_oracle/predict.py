@@ -9,6 +9,7 @@ from lgrhp_oracle.datagen import NEXT_SURFACES
 from lgrhp_oracle.features import decode_outputs, input_features, input_from_start
 from lgrhp_oracle.model import Oracle
 
+
 def predict_objective(oracle: Oracle, terrain: Terrain, start: CycleStart) -> tuple[LocalObjective, float]:
     """(objective, inference time [s]); raises ValueError on bad input."""
     t0 = time.perf_counter()
