@@ -12,7 +12,8 @@ surface: p* = v0 + a1 (v1 - v0) + a2 (v3 - v0)), T* (3) [s].
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,14 +40,25 @@ class OracleInput:
     stand_surfaces_w: np.ndarray
     next_surfaces_w: np.ndarray
     goal_com_pos_w: np.ndarray
+    # the terrain's already validated surfaces [left, right, target], when known: building and
+    # validating them again was most of the inference time
+    surfaces: tuple[ContactSurface, ...] | None = field(default=None, compare=False)
 
     def frame(self) -> ContactFrame:
-        stance = RIGHT if self.swing_foot == LEFT else LEFT
-        surface = ContactSurface(self.stand_surfaces_w[stance])
-        return ContactFrame.on_surface(surface, self.foot_pos_w[stance])
+        return self._frame
 
     def target_surface(self) -> ContactSurface:
-        return ContactSurface(self.next_surfaces_w[0])
+        return self._target
+
+    @functools.cached_property
+    def _frame(self) -> ContactFrame:
+        stance = RIGHT if self.swing_foot == LEFT else LEFT
+        surface = self.surfaces[stance] if self.surfaces else ContactSurface(self.stand_surfaces_w[stance])
+        return ContactFrame.on_surface(surface, self.foot_pos_w[stance])
+
+    @functools.cached_property
+    def _target(self) -> ContactSurface:
+        return self.surfaces[2] if self.surfaces else ContactSurface(self.next_surfaces_w[0])
 
 
 def input_features(inp: OracleInput) -> np.ndarray:
@@ -100,6 +112,7 @@ def input_from_start(start, terrain, num_next: int) -> OracleInput:
             raise ValueError(f"cycle {start.cycle}: unknown surface {sid} (terrain {terrain.name} has {len(terrain.surfaces)})")
     if len(start.next_surface_ids) < num_next:
         raise ValueError(f"cycle {start.cycle}: {len(start.next_surface_ids)} next surfaces, the oracle needs {num_next}")
+    surfaces = [terrain.surface(s) for s in ids]
     return OracleInput(int(start.swing_foot), x0, np.array([start.foot_pos_w[LEFT], start.foot_pos_w[RIGHT]], dtype=float),
-                       np.array([terrain.surface(s).vertices_w for s in ids[:2]]),
-                       np.array([terrain.surface(s).vertices_w for s in ids[2:]]), np.asarray(start.goal_com_pos_w, dtype=float))
+                       np.array([s.vertices_w for s in surfaces[:2]]), np.array([s.vertices_w for s in surfaces[2:]]),
+                       np.asarray(start.goal_com_pos_w, dtype=float), surfaces=tuple(surfaces[:3]))
