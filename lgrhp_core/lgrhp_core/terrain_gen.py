@@ -88,3 +88,28 @@ def generate_terrain(family: str, seed: int, num_steps: int | None = None,
         seed=seed,
         episode_steps=steps,
     )
+
+
+def episode_window(terrain: Terrain) -> tuple[int, int]:
+    """(first cycle, number of cycles) of the episode that is evaluated on a terrain.
+
+    CS2: the ``window_cycles`` cycles around the landing on the large slope, starting
+    ``window_cycles_before`` cycles before it (the paper's "6 cycles around the large
+    slope"); every other family: the whole episode from cycle 0. Cycle c lands on
+    ``terrain.sequence[2 + c]``.
+    """
+    fam = load_config()["terrain"]["families"].get(terrain.family, {})
+    if "large_slope_deg" not in fam:
+        return 0, terrain.episode_steps
+    landing_slopes = [terrain.surface(sid).slope_deg for _, sid in terrain.sequence[2:2 + terrain.episode_steps]]
+    large_cycle = int(np.argmax(landing_slopes))
+    first = max(0, large_cycle - int(fam["window_cycles_before"]))
+    return first, min(int(fam["window_cycles"]), terrain.episode_steps - first)
+
+
+def cycle_start_surfaces(terrain: Terrain, cycle: int) -> tuple[dict[int, int], list[int]]:
+    """(surface id under each foot, the surfaces still to step on) at the start of ``cycle``
+    when every step so far landed on its pre-assigned surface."""
+    placed = terrain.sequence[:2 + cycle]
+    under = {foot: sid for foot, sid in placed}  # the last placement of each foot wins
+    return under, [sid for _, sid in terrain.sequence[2 + cycle:]]

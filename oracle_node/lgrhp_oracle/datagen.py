@@ -43,26 +43,18 @@ class TerrainTask:
     max_cycles: int
 
 
-def rollout_terrain(task: TerrainTask) -> dict:
-    """Roll out the ground truth on one terrain and write its shard; returns a summary."""
-    import casadi  # noqa: F401 - imported first in the worker: keeps the solver's threads to itself
+SAMPLE_COLUMNS = ("x0", "swing_foot", "foot_pos_w", "stand_surfaces_w", "next_surfaces_w", "goal_com_pos_w",
+                  "target_state", "target_contact_w", "target_durations_s", "time_budget_s", "solve_time_s", "cycle")
 
+
+def episode_samples(terrain, episode) -> dict[str, list]:
+    """One sample per converged cycle of an episode (lgrhp_planner.rhp.Episode), as columns."""
     from lgrhp_core import LEFT, RIGHT
-    from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_planner.rhp import RhpLoop
-    from lgrhp_planner.to.formulation import baseline
 
-    t0 = time.time()
-    terrain = generate_terrain(task.family, task.seed)
-    loop = RhpLoop(baseline(3), online=False)
-    cols = {k: [] for k in ("x0", "swing_foot", "foot_pos_w", "stand_surfaces_w", "next_surfaces_w", "goal_com_pos_w",
-                            "target_state", "target_contact_w", "target_durations_s", "time_budget_s", "solve_time_s", "cycle")}
-
-    cycles = min(task.max_cycles, terrain.episode_steps, terrain.num_steps - NEXT_SURFACES + 1)
-    episode = loop.run_episode(terrain, max_cycles=cycles)
+    cols: dict[str, list] = {k: [] for k in SAMPLE_COLUMNS}
     for start, report, plan in zip(episode.starts, episode.reports, episode.plans):
         if plan is None:
-            continue  # the failed last cycle of an episode has no solution to learn from
+            continue  # a failed cycle has no solution to learn from
         cols["x0"].append(start.x0)
         cols["swing_foot"].append(start.swing_foot)
         cols["foot_pos_w"].append([start.foot_pos_w[LEFT], start.foot_pos_w[RIGHT]])
@@ -75,12 +67,33 @@ def rollout_terrain(task: TerrainTask) -> dict:
         cols["time_budget_s"].append(start.time_budget_s)
         cols["solve_time_s"].append(report.solve_time_s)
         cols["cycle"].append(start.cycle)
-    out = Path(task.out_dir) / task.family
-    out.mkdir(parents=True, exist_ok=True)
-    arrays = {k: np.array(v) for k, v in cols.items()}
-    tmp = out / f"shard_{task.seed:05d}.tmp.npz"
-    np.savez_compressed(tmp, **arrays)
-    tmp.rename(out / f"shard_{task.seed:05d}.npz")
+    return cols
+
+
+def write_shard(path: Path, cols: dict[str, list]) -> None:
+    """Write sample columns atomically (a half-written shard never looks finished)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez_compressed(tmp, **{k: np.array(v) for k, v in cols.items()})
+    tmp.rename(path)
+
+
+def rollout_terrain(task: TerrainTask) -> dict:
+    """Roll out the ground truth on one terrain and write its shard; returns a summary."""
+    import casadi  # noqa: F401 - imported first in the worker: keeps the solver's threads to itself
+
+    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.to.formulation import baseline
+
+    t0 = time.time()
+    terrain = generate_terrain(task.family, task.seed)
+    loop = RhpLoop(baseline(3), online=False)
+    cycles = min(task.max_cycles, terrain.episode_steps, terrain.num_steps - NEXT_SURFACES + 1)
+    episode = loop.run_episode(terrain, max_cycles=cycles)
+    cols = episode_samples(terrain, episode)
+    write_shard(Path(task.out_dir) / task.family / f"shard_{task.seed:05d}.npz", cols)
     return {"family": task.family, "seed": task.seed, "samples": len(cols["cycle"]), "failed": episode.failed,
             "stop_reason": episode.stop_reason, "wall_s": time.time() - t0}
 
@@ -142,3 +155,19 @@ def main(argv: list[str] | None = None) -> int:
     manifest = json.loads((args.out / "manifest.json").read_text())
     print(f"data set: {manifest['samples']} samples from {len(manifest['terrains'])} training terrains in {args.out}")
     return 0
+
+
+def shard_starts(terrain, shard_path: Path) -> dict:
+    """The ground truth's cycle starts {cycle: lgrhp_core.cycle.CycleStart} from a terrain's shard."""
+    from lgrhp_core import LEFT, RIGHT
+    from lgrhp_core.cycle import CycleStart
+    from lgrhp_core.terrain_gen import cycle_start_surfaces
+
+    d = np.load(shard_path)
+    starts = {}
+    for i, cycle in enumerate(d["cycle"].astype(int)):
+        under, upcoming = cycle_start_surfaces(terrain, int(cycle))
+        starts[int(cycle)] = CycleStart(int(cycle), int(d["swing_foot"][i]), d["x0"][i].copy(),
+                                        {LEFT: d["foot_pos_w"][i, 0].copy(), RIGHT: d["foot_pos_w"][i, 1].copy()},
+                                        under, upcoming, float(d["time_budget_s"][i]), d["goal_com_pos_w"][i].copy())
+    return starts

@@ -1,6 +1,7 @@
 """Where data-generation tasks run. A cluster executor only has to offer the same ``map``."""
 from __future__ import annotations
 
+import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Iterable, Iterator, Protocol, TypeVar
 
@@ -14,10 +15,13 @@ class TaskExecutor(Protocol):
 
 
 class LocalPoolExecutor:
-    """A process pool on this machine (one worker per core by default)."""
+    """A process pool on this machine (one worker per core by default). ``spawn``: fresh
+    worker processes instead of forks, for callers that already run torch's thread pools
+    (forking those can deadlock)."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, spawn: bool = False) -> None:
         self.workers = workers
+        self.context = multiprocessing.get_context("spawn") if spawn else None
 
     def map_unordered(self, fn, tasks):
         tasks = list(tasks)
@@ -25,7 +29,7 @@ class LocalPoolExecutor:
             for t in tasks:
                 yield fn(t)
             return
-        with ProcessPoolExecutor(max_workers=self.workers) as pool:
+        with ProcessPoolExecutor(max_workers=self.workers, mp_context=self.context) as pool:
             futures = [pool.submit(fn, t) for t in tasks]
             for f in as_completed(futures):
                 yield f.result()

@@ -23,13 +23,18 @@ CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
 
 def load_samples(data_dir: Path, family: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(features (N, in), targets (N, 14), terrain seed (N,)) of a family."""
-    xs, ys, seeds = [], [], []
     shards = sorted((Path(data_dir) / family).glob("shard_*.npz"))
     if not shards:
         raise FileNotFoundError(f"no {family} shards in {data_dir} (run ./lgrhp datagen)")
+    return samples_from_shards(shards)
+
+
+def samples_from_shards(shards: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(features, targets, terrain seed) of the samples in shards named ``shard_<seed>.npz``."""
+    xs, ys, seeds = [], [], []
     for shard in shards:
         d = np.load(shard)
-        seed = int(shard.stem.split("_")[1])
+        seed = int(Path(shard).stem.split("_")[1])
         for i in range(len(d["cycle"])):
             inp = OracleInput(int(d["swing_foot"][i]), d["x0"][i], d["foot_pos_w"][i], d["stand_surfaces_w"][i],
                               d["next_surfaces_w"][i], d["goal_com_pos_w"][i])

@@ -21,7 +21,9 @@ terrain:
   families:
     flat: {num_steps: 10, slope_deg: [0.0, 0.0]}
     CS1: {num_steps: 28, slope_deg: [5.0, 12.0]}
-    CS2: {num_steps: 12, slope_deg: [5.0, 12.0], large_slope_deg: [17.0, 25.0], large_slope_step: [4, 7]}
+    CS2: {num_steps: 12, slope_deg: [5.0, 12.0], large_slope_deg: [17.0, 25.0], large_slope_step: [4, 7],
+          # evaluated on the cycles around the large slope (3 before its landing, it, 2 after)
+          window_cycles: 6, window_cycles_before: 3}
 
 planner:
   knots_per_phase: 8
@@ -44,3 +46,23 @@ planner:
     tol: 1.0e-6
     max_iter: 3000
     wall_time_cap_s: 30.0              # a hard stop (> 10x any budget): a cycle not converged by then is FAILED
+
+sim:
+  # MuJoCo Talos (sim_node/lgrhp_sim). 1 ms steps; implicitfast integrates joint damping and the
+  # PD's kd implicitly (stable on the light wrist/gripper links with stiff gains), Newton with
+  # an elliptic friction cone converges in a few iterations on the foot contacts.
+  timestep_s: 0.001
+  integrator: implicitfast
+  solver: newton
+  cone: elliptic
+  iterations: 50
+  ls_iterations: 20
+  tolerance: 1.0e-8
+  impratio: 1.0
+  # Higher than contact.friction_coefficient (0.3) on purpose: the planner bounds each tangent
+  # component by mu f_n (a 4-facet pyramid), whose diagonals reach sqrt(2) mu = 0.42 > 0.3, while
+  # MuJoCo's elliptic cone is round; 0.5 contains the planner's pyramid with a small margin.
+  friction_coefficient: 0.5
+  terrain_thickness_m: 0.1            # each surface is a box this thick below its plane
+  fall_base_drop_m: 0.3               # fallen: base this far below its start height, or
+  fall_tilt_deg: 45.0                 #   the base's z axis this far from vertical

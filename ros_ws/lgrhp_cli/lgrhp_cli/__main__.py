@@ -109,6 +109,12 @@ def cmd_train(args: argparse.Namespace) -> int:
     return train_main(args.train_args)
 
 
+def cmd_incremental(args: argparse.Namespace) -> int:
+    from lgrhp_oracle.incremental import main as incremental_main
+
+    return incremental_main(args.incremental_args)
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from lgrhp_oracle.evaluate import main as evaluate_main
 
@@ -168,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     train = sub.add_parser("train", help="train the oracles (one per terrain family) on the data set", add_help=False)
     train.set_defaults(func=cmd_train, train_args=[])
 
+    incremental = sub.add_parser("incremental", help="the incremental training scheme (Table VI; resumable)", add_help=False)
+    incremental.set_defaults(func=cmd_incremental, incremental_args=[])
     evaluate = sub.add_parser("evaluate", help="LG-RHP against the baseline on held-out terrains", add_help=False)
     evaluate.set_defaults(func=cmd_evaluate, evaluate_args=[])
 
@@ -179,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     # options after a pass-through command (test, bench, datagen) belong to that command
     args, extra = parser.parse_known_args(argv)
     passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
-                   "evaluate": "evaluate_args"}.get(args.command)
+                   "incremental": "incremental_args", "evaluate": "evaluate_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
