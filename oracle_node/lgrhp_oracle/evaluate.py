@@ -1,48 +1,209 @@
 """Evaluation of LG-RHP against the baseline on held-out terrains (``./lgrhp evaluate``).
 
-Each test terrain (seed % 5 == 4, or the terrain files given) is walked by LG-RHP with the
-family's trained oracle and by the baseline (1-step PH on CS1, 2-step PH on CS2), both in
-online mode (late cycles are TIMEOUT and the episode goes on; a FAILED cycle ends it).
-Printed: cycle-wise ONLINE / TIMEOUT / FAILED rates, mean compute time against mean budget,
-episodic outcome; written as JSON next to the checkpoints.
+Each test terrain (seed % 5 == 4 of the generated families, or the terrain files given) is
+walked by LG-RHP with the family's trained oracle and by the baseline (1-step PH on CS1,
+2-step PH on CS2), one after the other in one process, on the same episode:
 
-This is the first part of the paper's evaluation (Tables I, II, V); the confidence intervals
-of consecutive online cycles (Table III), offline rates and plots are still to come.
+- CS1 (and other families): the whole episode from the start (up to ``--max-cycles``);
+- CS2: the 6 cycles around the large slope (:func:`lgrhp_core.terrain_gen.episode_window`),
+  starting from the ground truth's (3-step-PH baseline, offline) state at the window's first
+  cycle, cached in ``<out>/ground_truth/``.
+
+Online and offline: a late cycle still runs to convergence and the episode goes on (as in the
+paper), so the offline episode (no deadlines) is the same sequence of solves; one rollout
+gives both. Offline, a converged cycle succeeds; online it must also finish within its budget.
+
+Tables (printed as markdown and written to ``<out>/tables.md``, ``results.json``):
+I/IV cycle-wise online and offline rates, II mean compute (oracle + TO) against mean budget,
+III mean and 95% confidence interval of the consecutive online cycles from an episode's start,
+V episodic success (every cycle online) / timeout (converged throughout, some late) / fail.
+Per-cycle and per-episode rows go to ``cycles.csv`` and ``episodes.csv``; plots of compute
+time against budget per cycle and of the success rates per method to ``*.png``.
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 from pathlib import Path
 
 import numpy as np
 
-from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT
+from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleStart
+
+EVALUATION_DIR = Path(__file__).resolve().parents[1] / "data" / "evaluation"
+STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
+
+
+def consecutive_online(episode) -> int:
+    """Cycles computed online from the episode's first cycle until the first late or failed one."""
+    n = 0
+    for r in episode.reports:
+        if r.status != ONLINE:
+            break
+        n += 1
+    return n
+
+
+def mean_ci95(values) -> tuple[float, float, float]:
+    """(mean, low, high) of the 95% confidence interval of the mean (Student t)."""
+    from scipy import stats
+
+    v = np.asarray(values, dtype=float)
+    if len(v) == 0:
+        return float("nan"), float("nan"), float("nan")
+    if len(v) == 1 or np.all(v == v[0]):
+        return float(v.mean()), float(v.mean()), float(v.mean())
+    low, high = stats.t.interval(0.95, len(v) - 1, loc=v.mean(), scale=stats.sem(v))
+    return float(v.mean()), float(low), float(high)
+
+
+def episode_outcome(episode) -> str:
+    if episode.failed:
+        return "fail"
+    return "success" if all(r.status == ONLINE for r in episode.reports) else "timeout"
 
 
 def summarize(episodes: list) -> dict:
+    """The tables' numbers for one (family, method)."""
     reports = [r for ep in episodes for r in ep.reports]
     n = max(1, len(reports))
-    total = np.array([r.total_time_s for r in reports]) if reports else np.zeros(1)
-    budget = np.array([r.time_budget_s for r in reports]) if reports else np.ones(1)
+    total = np.array([r.total_time_s for r in reports] or [np.nan])
+    budget = np.array([r.time_budget_s for r in reports] or [np.nan])
+    outcomes = [episode_outcome(ep) for ep in episodes]
+    mean, low, high = mean_ci95([consecutive_online(ep) for ep in episodes])
     return {
         "cycles": len(reports),
         "online_rate": sum(r.status == ONLINE for r in reports) / n,
         "timeout_rate": sum(r.status == TIMEOUT for r in reports) / n,
         "fail_rate": sum(r.status == FAILED for r in reports) / n,
+        "offline_success_rate": sum(r.status != FAILED for r in reports) / n,
+        "offline_fail_rate": sum(r.status == FAILED for r in reports) / n,
         "mean_compute_s": float(total.mean()), "mean_budget_s": float(budget.mean()),
         "mean_oracle_s": float(np.mean([r.oracle_time_s for r in reports])) if reports else 0.0,
+        "max_oracle_s": float(np.max([r.oracle_time_s for r in reports])) if reports else 0.0,
+        "consecutive_online_mean": mean, "consecutive_online_ci95": [low, high],
         "episodes": len(episodes),
-        "episodes_all_online": sum(all(r.status == ONLINE for r in ep.reports) and not ep.failed for ep in episodes),
-        "episodes_failed": sum(ep.failed for ep in episodes),
+        "episode_success_rate": outcomes.count("success") / max(1, len(episodes)),
+        "episode_timeout_rate": outcomes.count("timeout") / max(1, len(episodes)),
+        "episode_fail_rate": outcomes.count("fail") / max(1, len(episodes)),
     }
 
 
+def format_tables(results: dict) -> str:
+    pct = lambda v: f"{100 * v:.1f}%"  # noqa: E731
+    rows = [(key.split("/"), r) for key, r in results.items()]
+    out = ["Tables I / IV: cycle-wise rates (online: converged within budget; offline: converged)", "",
+           "| family | method | cycles | online | timeout | fail | offline success | offline fail |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    out += [f"| {f} | {m} | {r['cycles']} | {pct(r['online_rate'])} | {pct(r['timeout_rate'])} | {pct(r['fail_rate'])} | "
+            f"{pct(r['offline_success_rate'])} | {pct(r['offline_fail_rate'])} |" for (f, m), r in rows]
+    out += ["", "Table II: mean compute time (oracle + TO) against mean budget", "",
+            "| family | method | mean compute | mean budget | ratio | mean oracle | max oracle |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    out += [f"| {f} | {m} | {r['mean_compute_s']:.3f} s | {r['mean_budget_s']:.3f} s | "
+            f"{pct(r['mean_compute_s'] / r['mean_budget_s'])} | {1000 * r['mean_oracle_s']:.2f} ms | "
+            f"{1000 * r['max_oracle_s']:.2f} ms |" for (f, m), r in rows]
+    out += ["", "Table III: consecutive online cycles from an episode's start (mean, 95% CI)", "",
+            "| family | method | episodes | mean | 95% CI |", "| --- | --- | --- | --- | --- |"]
+    out += [f"| {f} | {m} | {r['episodes']} | {r['consecutive_online_mean']:.2f} | "
+            f"[{r['consecutive_online_ci95'][0]:.2f}, {r['consecutive_online_ci95'][1]:.2f}] |" for (f, m), r in rows]
+    out += ["", "Table V: episodic outcome (success: every cycle online; timeout: none failed, some late; fail)", "",
+            "| family | method | episodes | success | timeout | fail |", "| --- | --- | --- | --- | --- | --- |"]
+    out += [f"| {f} | {m} | {r['episodes']} | {pct(r['episode_success_rate'])} | {pct(r['episode_timeout_rate'])} | "
+            f"{pct(r['episode_fail_rate'])} |" for (f, m), r in rows]
+    return "\n".join(out)
+
+
+def start_to_json(start: CycleStart) -> dict:
+    return {"cycle": start.cycle, "swing_foot": start.swing_foot, "x0": list(map(float, start.x0)),
+            "foot_pos_w": {str(k): list(map(float, v)) for k, v in start.foot_pos_w.items()},
+            "foot_surface_ids": {str(k): int(v) for k, v in start.foot_surface_ids.items()},
+            "next_surface_ids": [int(s) for s in start.next_surface_ids], "time_budget_s": float(start.time_budget_s),
+            "goal_com_pos_w": list(map(float, start.goal_com_pos_w))}
+
+
+def start_from_json(d: dict) -> CycleStart:
+    return CycleStart(int(d["cycle"]), int(d["swing_foot"]), np.array(d["x0"]),
+                      {int(k): np.array(v) for k, v in d["foot_pos_w"].items()},
+                      {int(k): int(v) for k, v in d["foot_surface_ids"].items()}, list(d["next_surface_ids"]),
+                      float(d["time_budget_s"]), np.array(d["goal_com_pos_w"]))
+
+
+def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) -> CycleStart | None:
+    """The ground truth's start of ``first_cycle`` (None when the ground truth fails before it)."""
+    from lgrhp_planner.rhp import RhpLoop, initial_start
+
+    if first_cycle == 0:
+        return initial_start(terrain)
+    cache = cache_dir / f"{terrain.name}_cycle{first_cycle:02d}.json"
+    if cache.exists():
+        d = json.loads(cache.read_text())
+        return start_from_json(d) if d else None
+    loop = RhpLoop(ground_truth_to.form, online=False, compiled=ground_truth_to)
+    episode = loop.run_episode(terrain, max_cycles=first_cycle)
+    start = None if episode.failed else RhpLoop.next_start(episode.starts[-1], episode.plans[-1])
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    cache.write_text(json.dumps(start_to_json(start) if start else {}) + "\n")
+    return start
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def plot(out_dir: Path, cycle_rows: list[dict], results: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    families = sorted({r["family"] for r in cycle_rows})
+    fig, axes = plt.subplots(1, len(families), figsize=(6 * len(families), 4.5), squeeze=False)
+    for ax, family in zip(axes[0], families):
+        methods = sorted({r["method"] for r in cycle_rows if r["family"] == family})
+        for method, marker in zip(methods, "o^sv"):
+            rows = [r for r in cycle_rows if r["family"] == family and r["method"] == method]
+            ax.scatter([r["time_budget_s"] for r in rows], [r["total_time_s"] for r in rows], s=12, marker=marker,
+                       label=method, alpha=0.6)
+        lim = max(r["time_budget_s"] for r in cycle_rows if r["family"] == family) * 1.1
+        ax.plot([0, lim], [0, lim], "k--", lw=1, label="compute = budget")
+        ax.set_yscale("log")
+        ax.set_xlabel("time budget [s]")
+        ax.set_ylabel("compute time, oracle + TO [s]")
+        ax.set_title(f"{family}: every cycle")
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "compute_vs_budget.png", dpi=120)
+    plt.close(fig)
+
+    keys = list(results)
+    metrics = [("online_rate", "cycles online"), ("offline_success_rate", "cycles converged"),
+               ("episode_success_rate", "episodes all online"), ("episode_fail_rate", "episodes failed")]
+    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(keys)), 4))
+    width = 0.8 / len(metrics)
+    for i, (metric, label) in enumerate(metrics):
+        ax.bar(np.arange(len(keys)) + i * width, [100 * results[k][metric] for k in keys], width, label=label)
+    ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2, [k.replace("/", "\n") for k in keys], fontsize=8)
+    ax.set_ylabel("%")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "success_rates.png", dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
+    import torch
     from tqdm import tqdm
 
     from lgrhp_core.terrain import Terrain
-    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_core.terrain_gen import episode_window, generate_terrain
     from lgrhp_oracle.datagen import is_test_seed
     from lgrhp_oracle.model import load_oracle
     from lgrhp_oracle.predict import oracle_provider
@@ -54,37 +215,64 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("terrains", nargs="*", type=Path, help="terrain files (default: the held-out seeds)")
     parser.add_argument("--cs1", type=int, default=100, help="CS1 seeds 0..N-1 (the test ones are used)")
     parser.add_argument("--cs2", type=int, default=100)
+    parser.add_argument("--families", nargs="+", default=["CS1", "CS2"])
     parser.add_argument("--limit", type=int, default=0, help="at most this many terrains per family (0: all)")
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
+    parser.add_argument("--out", type=Path, default=EVALUATION_DIR)
     args = parser.parse_args(argv)
+    torch.set_num_threads(1)
     if args.terrains:
         terrains = [Terrain.load(p) for p in args.terrains]
     else:
         terrains = []
         for family, n in (("CS1", args.cs1), ("CS2", args.cs2)):
-            seeds = [s for s in range(n) if is_test_seed(s)]
-            terrains += [generate_terrain(family, s) for s in (seeds[: args.limit] if args.limit else seeds)]
-    to_lg, to_b1, to_b2 = lgrhp().build(), baseline(1).build(), baseline(2).build()
-    results: dict = {}
+            if family in args.families:
+                seeds = [s for s in range(n) if is_test_seed(s)]
+                terrains += [generate_terrain(family, s) for s in (seeds[: args.limit] if args.limit else seeds)]
+    args.out.mkdir(parents=True, exist_ok=True)
+    to_lg, compiled = lgrhp().build(), {}
+
+    def baseline_to(steps: int):
+        if steps not in compiled:
+            compiled[steps] = baseline(steps).build()
+        return compiled[steps]
+
     episodes: dict = {}
+    cycle_rows, episode_rows, skipped = [], [], []
     for terrain in tqdm(terrains, desc="terrains", unit="terrain"):
         family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
         oracle = load_oracle(args.checkpoints / f"oracle_{family}.pt", family=family)
-        base = to_b1 if family == "CS1" else to_b2
-        for name, loop in (("lgrhp", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
-                           (base.form.name, RhpLoop(base.form, online=True, compiled=base))):
-            ep = loop.run_episode(terrain, max_cycles=args.max_cycles)
-            episodes.setdefault((family, name), []).append(ep)
-    for (family, name), eps in sorted(episodes.items()):
-        results[f"{family}/{name}"] = summarize(eps)
-    print("| family | method | cycles | online | timeout | fail | mean compute / mean budget | mean oracle | episodes all online | episodes failed |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for key, r in results.items():
-        family, name = key.split("/")
-        print(f"| {family} | {name} | {r['cycles']} | {100 * r['online_rate']:.1f}% | {100 * r['timeout_rate']:.1f}% | "
-              f"{100 * r['fail_rate']:.1f}% | {r['mean_compute_s']:.3f} / {r['mean_budget_s']:.3f} s "
-              f"({100 * r['mean_compute_s'] / r['mean_budget_s']:.1f}%) | {1000 * r['mean_oracle_s']:.2f} ms | "
-              f"{r['episodes_all_online']}/{r['episodes']} | {r['episodes_failed']}/{r['episodes']} |")
-    (args.checkpoints / "evaluation.json").write_text(json.dumps(results, indent=1) + "\n")
+        base = baseline_to(1 if family == "CS1" else 2)
+        first, count = episode_window(terrain)
+        last = first + min(count, args.max_cycles)
+        start = window_start(terrain, first, args.out / "ground_truth", baseline_to(3))
+        if start is None:
+            skipped.append(terrain.name)
+            continue
+        for name, loop in (("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
+                           (f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base))):
+            ep = loop.run_episode(terrain, max_cycles=last, start=start)
+            episodes.setdefault(f"{family}/{name}", []).append(ep)
+            episode_rows.append({"family": family, "terrain": terrain.name, "method": name, "first_cycle": first,
+                                 "cycles": len(ep.reports), "outcome": episode_outcome(ep),
+                                 "consecutive_online": consecutive_online(ep), "stop_reason": ep.stop_reason})
+            cycle_rows += [{"family": family, "terrain": terrain.name, "method": name, "cycle": r.cycle,
+                            "status": STATUS_NAMES[r.status], "time_budget_s": r.time_budget_s,
+                            "oracle_time_s": r.oracle_time_s, "solve_time_s": r.solve_time_s,
+                            "total_time_s": r.total_time_s, "iterations": r.iterations} for r in ep.reports]
+    results = {key: summarize(eps) for key, eps in sorted(episodes.items())}
+    tables = format_tables(results)
+    print(tables)
+    if skipped:
+        print(f"\nskipped (the ground truth failed before the episode window): {', '.join(skipped)}")
+    (args.out / "tables.md").write_text(tables + "\n")
+    (args.out / "results.json").write_text(json.dumps({"command": "./lgrhp evaluate " + " ".join(argv or []),
+                                                       "terrains": len(terrains), "skipped": skipped,
+                                                       "results": results}, indent=1) + "\n")
+    if cycle_rows:
+        write_csv(args.out / "cycles.csv", cycle_rows)
+        write_csv(args.out / "episodes.csv", episode_rows)
+        plot(args.out, cycle_rows, results)
+    print(f"\nwrote {args.out}/(tables.md, results.json, cycles.csv, episodes.csv, compute_vs_budget.png, success_rates.png)")
     return 0

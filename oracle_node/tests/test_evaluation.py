@@ -1,0 +1,82 @@
+"""The evaluation's statistics, the CS2 episode window, and a tiny incremental-training run."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport
+from lgrhp_core.terrain_gen import cycle_start_surfaces, episode_window, generate_terrain
+from lgrhp_oracle.evaluate import consecutive_online, mean_ci95, summarize
+from lgrhp_planner.rhp import Episode, initial_start
+
+
+def _episode(statuses, budget=2.0, total=0.5):
+    ep = Episode()
+    for i, s in enumerate(statuses):
+        ep.reports.append(CycleReport(i, "m", 1, 0, s, budget, 0.001, total - 0.001, total, "ipopt/mumps", "ok", 10, 1.0))
+    return ep
+
+
+def test_summary_rates_streaks_and_outcomes():
+    eps = [_episode([ONLINE] * 4), _episode([ONLINE, TIMEOUT, ONLINE, ONLINE]), _episode([ONLINE, ONLINE, FAILED])]
+    assert [consecutive_online(e) for e in eps] == [4, 1, 2]
+    r = summarize(eps)
+    assert r["cycles"] == 11
+    assert r["online_rate"] == pytest.approx(9 / 11) and r["timeout_rate"] == pytest.approx(1 / 11)
+    assert r["offline_success_rate"] == pytest.approx(10 / 11) and r["fail_rate"] == pytest.approx(1 / 11)
+    assert (r["episode_success_rate"], r["episode_timeout_rate"], r["episode_fail_rate"]) == pytest.approx((1 / 3,) * 3)
+    assert r["mean_compute_s"] == pytest.approx(0.5) and r["mean_budget_s"] == pytest.approx(2.0)
+    assert r["consecutive_online_mean"] == pytest.approx(7 / 3)
+
+
+def test_ci95_matches_the_t_interval():
+    mean, low, high = mean_ci95([1.0, 2.0, 3.0, 4.0])
+    # t(0.975, 3) = 3.182446, sem = 1.290994 / 2
+    assert mean == pytest.approx(2.5)
+    assert high - mean == pytest.approx(3.182446 * 1.290994 / 2, rel=1e-5)
+    assert mean - low == pytest.approx(high - mean)
+    assert mean_ci95([5.0, 5.0]) == (5.0, 5.0, 5.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_cs2_window_surrounds_the_large_slope(seed):
+    terrain = generate_terrain("CS2", seed)
+    first, count = episode_window(terrain)
+    assert count == 6
+    slopes = [terrain.surface(sid).slope_deg for _, sid in terrain.sequence[2 + first:2 + first + count]]
+    large = int(np.argmax(slopes))
+    assert slopes[large] >= 17.0 and sorted(slopes)[-2] <= 12.0 + 1e-9
+    assert large == min(3, large + first)  # 3 cycles before the large slope unless the episode starts earlier
+    assert episode_window(generate_terrain("CS1", seed)) == (0, 28)
+
+
+def test_cycle_start_surfaces_agree_with_the_initial_start():
+    terrain = generate_terrain("CS1", 0)
+    start = initial_start(terrain)
+    under, upcoming = cycle_start_surfaces(terrain, 0)
+    assert under == start.foot_surface_ids and upcoming == start.next_surface_ids
+    under3, upcoming3 = cycle_start_surfaces(terrain, 3)
+    assert upcoming3 == upcoming[3:] and under3[terrain.sequence[4][0]] == terrain.sequence[4][1]
+
+
+def test_tiny_incremental_run(tmp_path):
+    """Iteration 0 on two CS2 training terrains: rollouts recorded, a Table VI row written."""
+    import shutil
+
+    from lgrhp_oracle.incremental import main
+    from lgrhp_oracle.train import CHECKPOINT_DIR
+
+    ckpt = tmp_path / "checkpoints"
+    ckpt.mkdir()
+    shutil.copy(CHECKPOINT_DIR / "oracle_CS2.pt", ckpt / "oracle_CS2.pt")
+    assert main(["--families", "CS2", "--limit", "2", "--iterations", "0", "--workers", "1",
+                 "--out", str(tmp_path / "inc"), "--checkpoints", str(ckpt)]) == 0
+    rows = json.loads((tmp_path / "inc" / "CS2" / "table_vi.json").read_text())
+    assert len(rows) == 1 and rows[0]["iteration"] == 0 and rows[0]["terrains"] == 2
+    rollouts = sorted((tmp_path / "inc" / "CS2" / "iter_00" / "rollouts").glob("*.json"))
+    assert [p.stem for p in rollouts] == ["00000", "00001"]
+    for p in rollouts:
+        r = json.loads(p.read_text())
+        assert r["cycles"] >= 1 and r["window"][1] == 6
