@@ -4,6 +4,7 @@
 - :mod:`lgrhp_core.talos`: the Talos model (Pinocchio) and the constants read from it.
 - :mod:`lgrhp_core.terrain`: contact surfaces, terrains, validation, the terrain file format.
 - :mod:`lgrhp_core.terrain_gen`: seeded CS1 / CS2 / flat terrain generators.
+- :mod:`lgrhp_core.stance`: the start footholds (shared by planner and simulator).
 - :mod:`lgrhp_core.frames`: contact-foot frame transforms.
 - :mod:`lgrhp_core.rosenv`: loopback-only ROS 2 environment, domain ids.
 - :mod:`lgrhp_core.ros_conversions`: lgrhp_msgs <-> core types (imports ROS lazily).

@@ -26,6 +26,7 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective, phase_duration_bounds
 from lgrhp_core.plan import Plan
+from lgrhp_core.stance import initial_feet
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import Terrain
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
@@ -54,15 +55,7 @@ def initial_start(terrain: Terrain) -> CycleStart:
     """Both feet on their start surfaces (sole centres half the reference foot spacing from the
     start surfaces' shared edge line), CoM above their midpoint at the reference height, at rest."""
     talos = load_talos()
-    soles = talos.sole_placements(talos.q_reference)
-    half_width = 0.5 * abs(soles[LEFT].translation[1] - soles[RIGHT].translation[1])
-    feet, surfaces = {}, {}
-    for foot, sid in terrain.sequence[:2]:
-        surf = terrain.surface(sid)
-        side = 1.0 if foot == LEFT else -1.0
-        guess = np.array([surf.centre_w[0], side * half_width, 0.0])
-        guess[2] = (surf.offset_m - surf.normal_w[:2] @ guess[:2]) / surf.normal_w[2]
-        feet[foot], surfaces[foot] = guess, sid
+    feet, surfaces = initial_feet(terrain)
     mid = 0.5 * (feet[LEFT] + feet[RIGHT])
     x0 = np.r_[mid + np.array([0, 0, talos.reference_com_height_m()]), np.zeros(6)]
     first_foot = terrain.sequence[2][0] if len(terrain.sequence) > 2 else LEFT
