@@ -44,6 +44,8 @@ mkdir -p "$root/build"
 # shadow the packages as namespace packages when Python runs from there
 "${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
   || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
+step "generating the MuJoCo Talos model"
+"$venv/bin/python" -P -m lgrhp_sim.mujoco_model >&2
 "${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"
 step "done: $(du -sh "$venv" | cut -f1) in $venv"

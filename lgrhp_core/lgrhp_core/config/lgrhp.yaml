@@ -58,11 +58,13 @@ sim:
   iterations: 50
   ls_iterations: 20
   tolerance: 1.0e-8
-  impratio: 1.0
+  # frictional over normal impedance: 10 makes stuck feet creep 10x less (a loaded foot on a 23 deg
+  # slope creeps 0.08 mm/s instead of 0.8 mm/s)
+  impratio: 10.0
   # Higher than contact.friction_coefficient (0.3) on purpose: the planner bounds each tangent
   # component by mu f_n (a 4-facet pyramid), whose diagonals reach sqrt(2) mu = 0.42 > 0.3, while
   # MuJoCo's elliptic cone is round; 0.5 contains the planner's pyramid with a small margin.
   friction_coefficient: 0.5
-  terrain_thickness_m: 0.1            # each surface is a box this thick below its plane
+  terrain_thickness_m: 0.1            # each surface is a solid reaching this far below its polygon
   fall_base_drop_m: 0.3               # fallen: base this far below its start height, or
   fall_tilt_deg: 45.0                 #   the base's z axis this far from vertical
