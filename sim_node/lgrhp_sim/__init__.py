@@ -1,1 +1,1 @@
-"""The simulated world of the LG-RHP graph: the terrain (and, later, MuJoCo Talos)."""
+"""The simulated world of the LG-RHP graph: the terrain publisher and MuJoCo Talos."""

@@ -1,0 +1,334 @@
+"""The MuJoCo Talos simulator node (``lgrhp-sim``): a thin rclpy shell around TalosSim.
+
+Terrain: the ``terrain_file`` parameter if set, else the first message of the latched
+``/lgrhp/terrain`` topic.
+
+Publishes every control period, stamped with the simulated time t:
+
+- ``/clock`` (rosgraph_msgs/Clock): t;
+- ``/lgrhp/joint_states`` (sensor_msgs/JointState): joint names in Pinocchio's order, position
+  [rad], velocity [rad/s], effort = the torque applied over the last control period [N m]
+  (after clipping to the effort limits);
+- ``/lgrhp/base_state`` (nav_msgs/Odometry): frame_id ``world``, child_frame_id the base link;
+  pose = the base in the world; twist = the base's linear and angular velocity expressed in the
+  BASE frame (the child frame, as Odometry defines it, and Pinocchio's free-flyer velocity);
+- ``/lgrhp/foot_wrenches/left`` and ``/right`` (geometry_msgs/WrenchStamped): the contact
+  wrench on the foot, world axes (frame_id ``world``), torque about the foot's sole frame origin;
+- ``/lgrhp/sim/real_time_factor`` (std_msgs/Float64): simulated / wall time over the last
+  ``rtf_log_period_s`` (also logged, and over the whole run at exit).
+
+Subscribes ``/lgrhp/joint_command`` (lgrhp_msgs/JointCommand): every actuated joint once, by
+name; header.stamp = the simulated time the command is for. A malformed command (unknown,
+missing or repeated joint name, arrays of another length, NaN, negative gain) is logged and
+ignored; the previous command stays.
+
+Parameters:
+
+- ``mode``: ``synchronized`` (default; deterministic: after publishing the state at t the
+  simulator steps only once a command stamped >= t has arrived; older commands are dropped)
+  or ``realtime`` (paced to the wall clock, always using the latest command). In both modes
+  the simulation starts with the first command; until then the start state is republished
+  every ``republish_period_s`` (so late subscribers get it too).
+- ``control_period_s`` (0.002): the state is published, and commands are taken, every period
+  (a whole number of ``sim.timestep_s`` steps).
+- ``duration_s`` (0 = forever): the node exits (code 0) after this much simulated time.
+- ``terrain_file`` (''), ``rtf_log_period_s`` (5.0), ``republish_period_s`` (0.5).
+"""
+from __future__ import annotations
+
+import array
+import sys
+import time
+
+import numpy as np
+
+TERRAIN_TOPIC = "/lgrhp/terrain"
+COMMAND_TOPIC = "/lgrhp/joint_command"
+JOINT_STATE_TOPIC = "/lgrhp/joint_states"
+BASE_STATE_TOPIC = "/lgrhp/base_state"
+FOOT_WRENCH_TOPICS = {0: "/lgrhp/foot_wrenches/left", 1: "/lgrhp/foot_wrenches/right"}
+RTF_TOPIC = "/lgrhp/sim/real_time_factor"
+MODES = ("synchronized", "realtime")
+
+
+class CommandError(ValueError):
+    """A JointCommand that cannot be applied; the message says why."""
+
+
+class CommandMapper:
+    """Maps JointCommand fields (by name) onto arrays in the simulator's joint order."""
+
+    FIELDS = ("effort_ff", "position", "velocity", "kp", "kd")
+
+    def __init__(self, joint_names: list[str]) -> None:
+        self.joint_names = list(joint_names)
+        self.index = {n: i for i, n in enumerate(self.joint_names)}
+        self._names: list[str] | None = None
+        self._perm: np.ndarray | None = None
+
+    def arrays(self, msg) -> tuple[np.ndarray, ...]:
+        """(effort_ff, position, velocity, kp, kd), each (nj,) in joint order; raises CommandError."""
+        names = list(msg.name)
+        if names != self._names:
+            # a new name order: check and cache its permutation (controllers keep one order)
+            unknown = [n for n in names if n not in self.index]
+            if unknown:
+                raise CommandError(f"unknown joint name(s) {unknown}")
+            if len(set(names)) != len(names):
+                raise CommandError("a joint name appears twice")
+            missing = [n for n in self.joint_names if n not in set(names)]
+            if missing:
+                raise CommandError(f"joint(s) {missing} have no command")
+            self._names, self._perm = names, np.array([self.index[n] for n in names], dtype=int)
+        n = len(names)
+        values = np.empty((len(self.FIELDS), n))
+        for k, field in enumerate(self.FIELDS):
+            column = getattr(msg, field)
+            if len(column) != n:
+                raise CommandError(f"{field} has {len(column)} values for {n} joint names")
+            values[k, self._perm] = column       # (float64 arrays: one buffer copy each)
+        if not np.all(np.isfinite(values)):
+            bad = [f for f, row in zip(self.FIELDS, values) if not np.all(np.isfinite(row))]
+            raise CommandError(f"{', '.join(bad)} hold(s) NaN or infinite values")
+        if np.any(values[3:] < 0):
+            raise CommandError("kp and kd must be >= 0")
+        return tuple(values)
+
+
+def stamp_to_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def make_sim_node():
+    from rclpy.event_handler import PublisherEventCallbacks
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from lgrhp_core import LEFT, RIGHT
+    from lgrhp_core.ros_conversions import terrain_from_msg
+    from lgrhp_core.terrain import Terrain, TerrainError
+    from lgrhp_msgs.msg import JointCommand
+    from lgrhp_msgs.msg import Terrain as TerrainMsg
+    from lgrhp_sim.mujoco_model import sim_config
+
+    class SimNode(Node):
+        def __init__(self) -> None:
+            # no parameter / type-description services: every waitable of the node costs the
+            # executor time on each of the 500 commands per second
+            super().__init__("sim", start_parameter_services=False, parameter_overrides=[
+                Parameter("start_type_description_service", value=False)])
+            self.mode = self.declare_parameter("mode", "synchronized").value
+            self.control_period_s = float(self.declare_parameter("control_period_s", 0.002).value)
+            self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
+            terrain_file = self.declare_parameter("terrain_file", "").value
+            self.rtf_log_period_s = float(self.declare_parameter("rtf_log_period_s", 5.0).value)
+            republish_period_s = float(self.declare_parameter("republish_period_s", 0.5).value)
+            if self.mode not in MODES:
+                self.get_logger().error(f"unknown mode {self.mode!r}; expected one of {', '.join(MODES)}")
+                raise SystemExit(2)
+            dt = float(sim_config()["timestep_s"])
+            self.steps_per_period = int(round(self.control_period_s / dt))
+            if self.steps_per_period < 1 or abs(self.steps_per_period * dt - self.control_period_s) > 1e-9:
+                self.get_logger().error(f"control_period_s {self.control_period_s} is not a whole number of "
+                                        f"simulation steps of {dt} s")
+                raise SystemExit(2)
+            self.sim = None
+            self.mapper = None
+            self.started = False          # first command received
+            self.fall_logged = False
+            self.malformed = 0
+            self.stale = 0
+            reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+            def publisher(msg_type, topic):
+                # without the default QoS-event handlers: they are waitables the executor polls on
+                # every command (the command subscription keeps its incompatible-QoS warnings)
+                return self.create_publisher(msg_type, topic, reliable,
+                                             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+            self.pub_clock = publisher(Clock, "/clock")
+            self.pub_joints = publisher(JointState, JOINT_STATE_TOPIC)
+            self.pub_base = publisher(Odometry, BASE_STATE_TOPIC)
+            self.pub_wrench = {f: publisher(WrenchStamped, t) for f, t in FOOT_WRENCH_TOPICS.items()}
+            self.pub_rtf = publisher(Float64, RTF_TOPIC)
+            self.create_subscription(JointCommand, COMMAND_TOPIC, self.on_command, reliable)
+            self._msgs = {"clock": Clock(), "joints": JointState(), "base": Odometry(),
+                          "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
+            self._time_msg = Time
+            self._feet = (LEFT, RIGHT)
+            if terrain_file:
+                try:
+                    self.build(Terrain.load(terrain_file))
+                except (TerrainError, ValueError) as exc:
+                    self.get_logger().error(f"invalid terrain: {exc}")
+                    raise SystemExit(2) from None
+            else:
+                latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                self.create_subscription(TerrainMsg, TERRAIN_TOPIC, self.on_terrain, latched)
+                self.get_logger().info(f"waiting for the terrain on {TERRAIN_TOPIC}")
+            self.republish_timer = self.create_timer(republish_period_s, self.republish_until_started)
+            self.realtime_timer = None
+
+        # --- set-up ------------------------------------------------------------------------
+        def on_terrain(self, msg) -> None:
+            if self.sim is not None:
+                return
+            try:
+                terrain = terrain_from_msg(msg)
+            except TerrainError as exc:
+                self.get_logger().error(f"invalid terrain message: {exc}")
+                raise SystemExit(2) from None
+            self.build(terrain)
+
+        def build(self, terrain) -> None:
+            from lgrhp_sim.simulator import TalosSim
+
+            t0 = time.perf_counter()
+            self.sim = TalosSim(terrain)
+            self.mapper = CommandMapper(self.sim.joint_names)
+            base_link = self.sim.model.body(1).name
+            js = self._msgs["joints"]
+            js.name = list(self.sim.joint_names)
+            base = self._msgs["base"]
+            base.header.frame_id, base.child_frame_id = "world", base_link
+            for w in self._msgs["wrench"].values():
+                w.header.frame_id = "world"
+            self.get_logger().info(
+                f"MuJoCo Talos on terrain {terrain.name or '(unnamed)'} ({len(terrain.surfaces)} surfaces) "
+                f"built in {time.perf_counter() - t0:.2f} s; mode {self.mode}, control period "
+                f"{self.control_period_s * 1e3:.1f} ms ({self.steps_per_period} steps); waiting for the first command")
+            self.publish_state()
+
+        # --- state out ---------------------------------------------------------------------
+        def publish_state(self) -> None:
+            sim, msgs = self.sim, self._msgs
+            t = sim.time_s
+            sec = int(t)
+            stamp = self._time_msg(sec=sec, nanosec=int(round((t - sec) * 1e9)))
+            if stamp.nanosec >= 1_000_000_000:
+                stamp = self._time_msg(sec=sec + 1, nanosec=stamp.nanosec - 1_000_000_000)
+            q, v = sim.state()
+            msgs["clock"].clock = stamp
+            self.pub_clock.publish(msgs["clock"])
+            js = msgs["joints"]
+            js.header.stamp = stamp
+            # array('d') is taken as is by the message setters (no per-element checks)
+            js.position = array.array("d", q[7:].tobytes())
+            js.velocity = array.array("d", v[6:].tobytes())
+            js.effort = array.array("d", sim.applied_torques().tobytes())
+            self.pub_joints.publish(js)
+            base = msgs["base"]
+            base.header.stamp = stamp
+            p, o = base.pose.pose.position, base.pose.pose.orientation
+            p.x, p.y, p.z = float(q[0]), float(q[1]), float(q[2])
+            o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
+            lin, ang = base.twist.twist.linear, base.twist.twist.angular
+            lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
+            ang.x, ang.y, ang.z = float(v[3]), float(v[4]), float(v[5])
+            self.pub_base.publish(base)
+            wrenches = sim.foot_wrenches()
+            for foot in self._feet:
+                w, ws = wrenches[foot], msgs["wrench"][foot]
+                ws.header.stamp = stamp
+                f, tq = ws.wrench.force, ws.wrench.torque
+                f.x, f.y, f.z = float(w[0]), float(w[1]), float(w[2])
+                tq.x, tq.y, tq.z = float(w[3]), float(w[4]), float(w[5])
+                self.pub_wrench[foot].publish(ws)
+
+        def republish_until_started(self) -> None:
+            if self.sim is not None and not self.started:
+                self.publish_state()
+
+        # --- commands in ---------------------------------------------------------------------
+        def on_command(self, msg) -> None:
+            if self.sim is None:
+                return
+            try:
+                command = self.mapper.arrays(msg)
+            except CommandError as exc:
+                self.malformed += 1
+                self.get_logger().warning(f"ignored a malformed joint command (stamp {stamp_to_s(msg.header.stamp):.4f} s): {exc}")
+                return
+            stamp_s = stamp_to_s(msg.header.stamp)
+            if self.mode == "synchronized":
+                # half a step of slack: stamps are rounded to nanoseconds
+                if stamp_s < self.sim.time_s - 0.5 * self.sim.model.opt.timestep:
+                    self.stale += 1
+                    return
+                self.sim.set_command(*command)
+                self.start_clock()
+                self.advance(self.steps_per_period)
+            else:
+                self.sim.set_command(*command)
+                if not self.started:
+                    self.start_clock()
+                    self.realtime_timer = self.create_timer(self.control_period_s, self.realtime_tick)
+
+        # --- stepping ----------------------------------------------------------------------
+        def start_clock(self) -> None:
+            if self.started:
+                return
+            self.started = True
+            self.republish_timer.cancel()
+            now = time.perf_counter()
+            self.wall_start = self.window_wall = now
+            self.sim_start = self.window_sim = self.sim.time_s
+            self.get_logger().info("first command received: simulating")
+
+        def advance(self, n_steps: int) -> None:
+            self.sim.step(n_steps)
+            self.publish_state()
+            if not self.fall_logged and self.sim.fallen():
+                self.fall_logged = True
+                q, _ = self.sim.state()
+                self.get_logger().warning(f"the robot fell at t = {self.sim.time_s:.3f} s (base height {q[2]:.3f} m)")
+            now = time.perf_counter()
+            if now - self.window_wall >= self.rtf_log_period_s:
+                rtf = (self.sim.time_s - self.window_sim) / (now - self.window_wall)
+                self.pub_rtf.publish(Float64(data=float(rtf)))
+                self.get_logger().info(f"t = {self.sim.time_s:.2f} s, real-time factor {rtf:.2f}")
+                self.window_wall, self.window_sim = now, self.sim.time_s
+            if self.duration_s > 0 and self.sim.time_s >= self.duration_s - 1e-9:
+                self.get_logger().info(f"simulated {self.sim.time_s:.3f} s (duration_s): stopping")
+                raise SystemExit(0)
+
+        def realtime_tick(self) -> None:
+            # steps owed to the wall clock, whole control periods; after a stall (e.g. the
+            # machine was busy) at most 10 periods are caught up at once
+            lag_s = (time.perf_counter() - self.wall_start) - (self.sim.time_s - self.sim_start)
+            periods = int(lag_s / self.control_period_s + 1e-9)
+            if periods >= 1:
+                self.advance(self.steps_per_period * min(periods, 10))
+
+        def close(self) -> None:
+            if self.sim is None:
+                return
+            if self.started:
+                wall = time.perf_counter() - self.wall_start
+                sim_s = self.sim.time_s - self.sim_start
+                rtf = sim_s / wall if wall > 0 else float("nan")
+                text = (f"simulated {sim_s:.3f} s in {wall:.3f} s wall: real-time factor {rtf:.2f}"
+                        f" ({self.malformed} malformed, {self.stale} stale commands ignored)")
+            else:
+                text = "stopped before the first command"
+            if self.context.ok():
+                self.get_logger().info(text)
+            else:   # after SIGINT / SIGTERM the context is gone, and with it the logger's /rosout
+                print(f"[sim] {text}", file=sys.stderr, flush=True)
+
+    return SimNode()
+
+
+def main() -> None:
+    from lgrhp_core.ros_runtime import run_node
+
+    sys.exit(run_node(make_sim_node))
