@@ -68,3 +68,20 @@ sim:
   terrain_thickness_m: 0.1            # each surface is a solid reaching this far below its polygon
   fall_base_drop_m: 0.3               # fallen: base this far below its start height, or
   fall_tilt_deg: 45.0                 #   the base's z axis this far from vertical
+
+controller:
+  control_period_s: 0.002              # one QP every 2 ms of simulated time (500 Hz)
+  # task weights of the inverse-dynamics QP (dimensionless, relative)
+  weights: {momentum_linear: 100.0, momentum_angular: 0.005, swing_foot: 1.0, base_orientation: 0.5,
+            posture_legs: 1.0e-3, posture_upper_body: 0.1, force_reference: 1.0e-5, acceleration_regularisation: 1.0e-6}
+  gains:                               # PD gains [1/s^2]; damping is 2 sqrt(kp)
+    com_kp: 40.0
+    angular_momentum_kp: 5.0           # [1/s] on L
+    swing_foot_kp: 100.0
+    base_orientation_kp: 100.0
+    posture_kp: 20.0
+    contact_kp: 10.0                   # drift correction of the stance feet
+  joint_pd: {kp: 0.0, kd: 2.0}         # sent with the torques, applied by the simulator every step
+  force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
+  min_normal_force_n: 0.0
+  swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing

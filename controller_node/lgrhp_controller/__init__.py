@@ -1,0 +1,1 @@
+"""Whole-body inverse-dynamics control of Talos tracking centroidal plans."""

@@ -1,0 +1,220 @@
+"""The controller node (``lgrhp-controller``): a thin rclpy shell around the inverse-dynamics QP.
+
+Subscribes ``/lgrhp/joint_states`` and ``/lgrhp/base_state`` (the simulator's state, paired
+by stamp), ``/lgrhp/plan`` (centroidal plans, queued by cycle) and ``/lgrhp/cycle_report``
+(a FAILED cycle means no more plans). For every state it publishes ``/lgrhp/joint_command``
+stamped with the state's time (torques + the joint PD of the config), and every
+``tracking_error_period_s`` a ``/lgrhp/tracking_error``. A plan with NaN or mismatched sizes
+is logged and ignored (the plans already queued are kept).
+
+Parameters: ``mode`` ('synchronized' | 'realtime': see lgrhp_controller.tracking),
+``expected_cycles`` (0: unknown; else the node exits 0 once that many steps are walked and
+the robot stood ``final_stand_s`` more), ``settle_s`` (0.5: stand this long before the first
+step), ``tracking_error_period_s`` (0.01), ``fall_com_error_m`` (0.2: a CoM this far from the
+plan means the robot fell; the node logs it and exits 0, ending a graph run).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+TOPIC_JOINT_STATES = "/lgrhp/joint_states"
+TOPIC_BASE_STATE = "/lgrhp/base_state"
+TOPIC_PLAN = "/lgrhp/plan"
+TOPIC_REPORT = "/lgrhp/cycle_report"
+TOPIC_COMMAND = "/lgrhp/joint_command"
+TOPIC_TRACKING = "/lgrhp/tracking_error"
+
+
+def stamp_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def make_controller():
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from lgrhp_core import LEFT, RIGHT
+    from lgrhp_core import ros_conversions as conv
+    from lgrhp_core.cycle import FAILED
+    from lgrhp_controller.tracking import PlanSchedule
+    from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
+    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, TrackingError
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    class Controller(Node):
+        def __init__(self) -> None:
+            super().__init__("controller")
+            self.mode = self.declare_parameter("mode", "synchronized").value
+            if self.mode not in ("synchronized", "realtime"):
+                self.get_logger().error(f"unknown mode {self.mode!r} (expected 'synchronized' or 'realtime')")
+                raise SystemExit(2)
+            self.expected_cycles = int(self.declare_parameter("expected_cycles", 0).value)
+            self.final_stand_s = float(self.declare_parameter("final_stand_s", 1.0).value)
+            settle_s = float(self.declare_parameter("settle_s", 0.5).value)
+            self.tracking_period_s = float(self.declare_parameter("tracking_error_period_s", 0.01).value)
+            self.wbc = WholeBodyController()
+            cfg = self.wbc.cfg
+            self.schedule = PlanSchedule(self.wbc.weight_n, self.wbc.talos.foot.sole_to_box_bottom_m,
+                                         float(cfg["force_ramp_s"]), float(cfg["swing_clearance_m"]), settle_s,
+                                         synchronized=self.mode == "synchronized")
+            self.names = self.wbc.joint_names
+            self.index = None  # JointState order -> Pinocchio order
+            self.kp = np.full(self.wbc.na, float(cfg["joint_pd"]["kp"]))
+            self.kd = np.full(self.wbc.na, float(cfg["joint_pd"]["kd"]))
+            self.q = np.zeros(self.wbc.model.nq)
+            self.v = np.zeros(self.wbc.nv)
+            self.pending_joints, self.pending_base = {}, {}
+            self.last_tracking_t = -1e9
+            self.done_since = None
+            self.compute_s, self.ticks = 0.0, 0
+            self.fallen_logged = False
+            self.fall_com_error_m = float(self.declare_parameter("fall_com_error_m", 0.2).value)
+            self.waiting_state = None
+            self.last_tau = np.zeros(self.wbc.na)
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            self.pub_cmd = self.create_publisher(JointCommand, TOPIC_COMMAND, qos)
+            self.pub_track = self.create_publisher(TrackingError, TOPIC_TRACKING, qos)
+            self.create_subscription(JointState, TOPIC_JOINT_STATES, self.on_joints, qos)
+            self.create_subscription(Odometry, TOPIC_BASE_STATE, self.on_base, qos)
+            self.create_subscription(CentroidalPlan, TOPIC_PLAN, self.on_plan, 10)
+            self.create_subscription(CycleReport, TOPIC_REPORT, self.on_report, 10)
+            self.cmd = JointCommand()
+            self.cmd.name = list(self.names)
+            self.cmd.kp = self.kp.tolist()
+            self.cmd.kd = self.kd.tolist()
+            self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints); waiting for the simulator")
+            self._conv, self._failed = conv, FAILED
+            self._feet = (LEFT, RIGHT)
+            self._qp_error = QpInfeasible
+            self._tracking_msg = TrackingError
+
+        # -- plans -------------------------------------------------------------------------
+        def on_plan(self, msg) -> None:
+            try:
+                plan = self._conv.plan_from_msg(msg)
+            except self._conv.PlanMessageError as exc:
+                self.get_logger().error(f"rejected the plan of cycle {msg.cycle}: {exc}; the previous plans are kept")
+                return
+            self.schedule.add_plan(plan, int(msg.cycle))
+            if self.waiting_state is not None:  # the synchronized simulator waits for this plan
+                state, self.waiting_state = self.waiting_state, None
+                self.tick(*state)
+
+        def on_report(self, msg) -> None:
+            if msg.status == self._failed:
+                self.get_logger().warning(f"cycle {msg.cycle} FAILED in the planner: walking stops after the queued steps")
+                self.schedule.no_more_plans = True
+            if self.expected_cycles and msg.cycle + 1 >= self.expected_cycles:
+                self.schedule.no_more_plans = True
+
+        # -- state -> command --------------------------------------------------------------
+        def on_joints(self, msg) -> None:
+            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            if key in self.pending_base:
+                self.tick(msg, self.pending_base.pop(key))
+            else:
+                self.pending_joints = {key: msg}
+
+        def on_base(self, msg) -> None:
+            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            if key in self.pending_joints:
+                self.tick(self.pending_joints.pop(key), msg)
+            else:
+                self.pending_base = {key: msg}
+
+        def _read_state(self, joints, base) -> bool:
+            if self.index is None or len(joints.name) != len(self.names):
+                try:
+                    self.index = np.array([list(joints.name).index(n) for n in self.names])
+                except ValueError:
+                    self.get_logger().error("joint states do not name every joint of the model", throttle_duration_sec=5.0)
+                    return False
+            p, o = base.pose.pose.position, base.pose.pose.orientation
+            tw = base.twist.twist
+            self.q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)  # Pinocchio: quaternion xyzw
+            self.q[7:] = np.asarray(joints.position)[self.index]
+            self.v[0:6] = (tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z)
+            self.v[6:] = np.asarray(joints.velocity)[self.index]
+            if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+                self.get_logger().error("state with NaN: no command", throttle_duration_sec=1.0)
+                return False
+            return True
+
+        def tick(self, joints, base) -> None:
+            if not self._read_state(joints, base):
+                return
+            t = stamp_s(joints.header.stamp)
+            t0 = time.perf_counter()
+            wbc = self.wbc
+            soles = wbc.sole_poses(self.q)
+            ref = self.schedule.reference(t, soles, wbc.talos.com(self.q))
+            if ref is None:
+                self.waiting_state = (joints, base)  # synchronized: the simulator waits for us, we for the plan
+                return
+            try:
+                out = wbc.compute(self.q, self.v, ref)
+            except self._qp_error as exc:
+                self.get_logger().error(f"t = {t:.3f} s: {exc}; repeating the last torques", throttle_duration_sec=1.0)
+                tau, dv = self.last_tau, np.zeros(wbc.nv)
+                out = None
+            else:
+                tau, dv = out.tau, out.dv
+                self.last_tau = tau
+                if np.linalg.norm(out.com_w - ref.com_pos_w) > self.fall_com_error_m and not self.fallen_logged:
+                    self.fallen_logged = True
+                    self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {np.linalg.norm(out.com_w - ref.com_pos_w):.2f} m "
+                                            f"from the plan); stopping")
+                    raise SystemExit(0)
+            dt = float(wbc.cfg["control_period_s"])
+            cmd = self.cmd
+            cmd.header.stamp = joints.header.stamp
+            cmd.effort_ff = tau.tolist()
+            cmd.position = (self.q[7:] + self.v[6:] * dt + 0.5 * dv[6:] * dt * dt).tolist()
+            cmd.velocity = (self.v[6:] + dv[6:] * dt).tolist()
+            self.pub_cmd.publish(cmd)
+            self.compute_s += time.perf_counter() - t0
+            self.ticks += 1
+            if out is not None and t - self.last_tracking_t >= self.tracking_period_s - 1e-9:
+                self.last_tracking_t = t
+                self._publish_tracking(joints.header.stamp, ref, out)
+            self._check_done(t)
+
+        def _publish_tracking(self, stamp, ref, out) -> None:
+            msg = self._tracking_msg()
+            msg.header.stamp = stamp
+            msg.header.frame_id = "world"
+            msg.cycle = max(ref.cycle, 0) if ref.cycle >= 0 else 0
+            for field, value in (("com_pos_err_w", out.com_w - ref.com_pos_w), ("ang_mom_err_w", out.ang_mom_w - ref.ang_mom_w),
+                                 ("left_foot_err_w", out.sole_pos_w[0] - ref.feet[0].pos_w),
+                                 ("right_foot_err_w", out.sole_pos_w[1] - ref.feet[1].pos_w)):
+                vec = getattr(msg, field)
+                vec.x, vec.y, vec.z = (float(c) for c in value)
+            self.pub_track.publish(msg)
+
+        def _check_done(self, t: float) -> None:
+            if not self.expected_cycles or len(self.schedule.steps) < self.expected_cycles and not self.schedule.done:
+                return
+            if self.schedule.current is not None:
+                return
+            if self.done_since is None:
+                self.done_since = t
+                steps = self.schedule.steps
+                errors = ", ".join(f"{1000 * s.landing_error_m:.1f}" for s in steps)
+                self.get_logger().info(f"walked {len(steps)} steps; landing errors [mm]: {errors}; "
+                                       f"controller {1000 * self.compute_s / max(1, self.ticks):.2f} ms per tick")
+            elif t - self.done_since >= self.final_stand_s:
+                self.get_logger().info("done")
+                raise SystemExit(0)
+
+    return Controller()
+
+
+def main() -> None:
+    import sys
+
+    from lgrhp_core.ros_runtime import run_node
+
+    sys.exit(run_node(make_controller))

@@ -1,0 +1,192 @@
+"""What the controller tracks at a given time: references read off a centroidal plan.
+
+A plan's executed step (its first 3 phases: pre-swing, swing, landing) is tracked from the
+simulated time it starts (``start_time_s``). The centroidal references are interpolated at
+the knots: CoM position and velocity with cubic Hermite pieces, the CoM acceleration and the
+rate of angular momentum from the plan's piecewise-constant forces (the TO's forward Euler
+dynamics), the angular momentum linearly. The swing foot follows a min-jerk path from its
+lift-off pose to the planned landing with a vertical bump of ``swing_clearance_m``.
+
+All positions and vectors are in the world frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.plan import Plan
+
+
+@dataclass
+class FootReference:
+    """Desired sole-frame motion of one foot. ``in_contact``: a stance foot (a contact
+    constraint), else it swings along pos/vel/acc. ``max_normal_force_n``: the force ramp's
+    bound on the foot's total normal force. ``corner_forces_w`` (4, 3): the plan's forces."""
+
+    in_contact: bool
+    pos_w: np.ndarray
+    rot_w: np.ndarray
+    vel_w: np.ndarray
+    acc_w: np.ndarray
+    max_normal_force_n: float
+    corner_forces_w: np.ndarray
+
+
+@dataclass
+class CentroidalReference:
+    com_pos_w: np.ndarray
+    com_vel_w: np.ndarray
+    com_acc_w: np.ndarray
+    ang_mom_w: np.ndarray
+    ang_mom_rate_w: np.ndarray
+    feet: dict[int, FootReference]
+    cycle: int = -1
+
+
+def min_jerk(s: float) -> tuple[float, float, float]:
+    """(value, d/ds, d2/ds2) of the min-jerk blend 10 s^3 - 15 s^4 + 6 s^5 on [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4, 60 * s - 180 * s**2 + 120 * s**3)
+
+
+def foot_rotation_from_corners(corners_w: np.ndarray) -> np.ndarray:
+    """Sole rotation (3, 3) from the 4 plan corners (front-left, rear-left, rear-right, front-right)."""
+    x = corners_w[0] + corners_w[3] - corners_w[1] - corners_w[2]
+    y = corners_w[0] + corners_w[1] - corners_w[2] - corners_w[3]
+    z = np.cross(x, y)
+    z /= np.linalg.norm(z)
+    x -= (x @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+class SwingTrajectory:
+    """Sole pose from (p0, R0) at t0 to (p1, R1) at t1, clearing the higher end by ``clearance_m``."""
+
+    def __init__(self, p0, rot0, p1, rot1, t0: float, t1: float, clearance_m: float) -> None:
+        import pinocchio as pin
+
+        self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
+        self.rot0 = np.asarray(rot0, float)
+        self.omega_local = pin.log3(self.rot0.T @ np.asarray(rot1, float))  # rotation vector R0 -> R1
+        self.t0, self.duration = t0, max(t1 - t0, 1e-3)
+        self.apex_z = max(self.p0[2], self.p1[2]) + clearance_m
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(pos (3,), rot (3, 3), linear+angular velocity (6,), acceleration (6,)) at time t."""
+        import pinocchio as pin
+
+        T = self.duration
+        s = min(max((t - self.t0) / T, 0.0), 1.0)
+        b, db, ddb = min_jerk(s)
+        db, ddb = db / T, ddb / T**2
+        pos = self.p0 + b * (self.p1 - self.p0)
+        vel = db * (self.p1 - self.p0)
+        acc = ddb * (self.p1 - self.p0)
+        # vertical bump h(s) = 16 s^2 (1 - s)^2, peak at s = 0.5, zero slope at both ends
+        z_lin = self.p0[2] + b * (self.p1[2] - self.p0[2])
+        bump = self.apex_z - 0.5 * (self.p0[2] + self.p1[2])
+        h, dh, ddh = 16 * s**2 * (1 - s) ** 2, 32 * s * (1 - s) * (1 - 2 * s), 32 * (1 - 6 * s + 6 * s**2)
+        pos[2] = z_lin + bump * h
+        vel[2] += bump * dh / T
+        acc[2] += bump * ddh / T**2
+        rot = self.rot0 @ pin.exp3(b * self.omega_local)
+        omega_w = self.rot0 @ self.omega_local  # constant axis: world angular velocity along it
+        return pos, rot, np.r_[vel, db * omega_w], np.r_[acc, ddb * omega_w]
+
+
+class PlanReference:
+    """References of a plan's executed step, started at ``start_time_s`` of simulated time.
+
+    ``lift_off_sole_w``: {foot: (pos (3,), rot (3, 3))} the measured sole poses at the start
+    (the swing starts from where the foot really is). Sole targets are the plan's foot
+    positions (the sole centre on the surface) raised by the sole height ``sole_height_m``.
+    """
+
+    def __init__(self, plan: Plan, cycle: int, start_time_s: float, lift_off_sole_w: dict, sole_height_m: float,
+                 weight_n: float, ramp_s: float, clearance_m: float) -> None:
+        self.plan, self.cycle, self.t0 = plan, cycle, float(start_time_s)
+        self.mass = plan.mass_kg
+        self.gravity = np.array([0.0, 0.0, -9.81])
+        self.durations = np.asarray(plan.phase_durations_s[:3], float)
+        self.end_knot = plan.executed_end_knot
+        self.duration_s = float(self.durations.sum())
+        self.swing_foot = int(plan.swing_foot)
+        self.weight_n, self.ramp_s = weight_n, ramp_s
+        self.stance_poses = dict(lift_off_sole_w)
+        k_land = self.end_knot
+        slot = slice(0, 4) if self.swing_foot == LEFT else slice(4, 8)
+        land_rot = foot_rotation_from_corners(plan.contact_pos_w[k_land, slot])
+        land_pos = plan.foot_pos_w[2] + land_rot[:, 2] * sole_height_m
+        self.landing = (land_pos, land_rot)
+        p0, r0 = lift_off_sole_w[self.swing_foot]
+        t_lift, t_land = self.t0 + self.durations[0], self.t0 + self.durations[0] + self.durations[1]
+        self.swing = SwingTrajectory(p0, r0, land_pos, land_rot, t_lift, t_land, clearance_m)
+
+    @property
+    def end_time_s(self) -> float:
+        return self.t0 + self.duration_s
+
+    def _knot_interval(self, tau: float) -> tuple[int, float, float]:
+        """(interval k, its start time, its length) holding time tau since the plan start."""
+        times = self.plan.knot_times_s
+        k = int(np.clip(np.searchsorted(times, tau, side="right") - 1, 0, self.end_knot - 1))
+        return k, float(times[k]), float(times[k + 1] - times[k])
+
+    def at(self, t: float) -> CentroidalReference:
+        plan = self.plan
+        tau = min(max(t - self.t0, 0.0), self.duration_s)
+        k, tk, dt = self._knot_interval(tau)
+        s = (tau - tk) / dt
+        c0, c1 = plan.com_pos_w[k], plan.com_pos_w[k + 1]
+        v0, v1 = plan.com_vel_w[k], plan.com_vel_w[k + 1]
+        # cubic Hermite on the knot positions and velocities
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        com = h00 * c0 + h10 * dt * v0 + h01 * c1 + h11 * dt * v1
+        dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        com_vel = (dh00 * c0 + dh10 * dt * v0 + dh01 * c1 + dh11 * dt * v1) / dt
+        forces = plan.contact_force_w[k]  # (8, 3) over interval k
+        pts = plan.contact_pos_w[k]
+        com_acc = forces.sum(axis=0) / self.mass + self.gravity
+        ang_rate = np.cross(pts - com, forces).sum(axis=0)
+        ang = (1 - s) * plan.ang_mom_w[k] + s * plan.ang_mom_w[k + 1]
+        return CentroidalReference(com, com_vel, com_acc, ang, ang_rate, self._feet(t, tau, forces), self.cycle)
+
+    def _feet(self, t: float, tau: float, forces: np.ndarray) -> dict[int, FootReference]:
+        t_lift, t_land = self.durations[0], self.durations[0] + self.durations[1]
+        full = 2.0 * self.weight_n
+        feet = {}
+        for foot in (LEFT, RIGHT):
+            f = forces[0:4] if foot == LEFT else forces[4:8]
+            if foot != self.swing_foot:
+                pos, rot = self.stance_poses[foot]
+                feet[foot] = FootReference(True, pos, rot, np.zeros(6), np.zeros(6), full, f)
+            elif tau < t_lift:  # pre-swing: force bound ramps down before lift-off
+                pos, rot = self.stance_poses[foot]
+                bound = full * min(1.0, max(0.0, (t_lift - tau) / self.ramp_s))
+                feet[foot] = FootReference(True, pos, rot, np.zeros(6), np.zeros(6), bound, f)
+            elif tau < t_land:
+                pos, rot, vel, acc = self.swing.at(t)
+                feet[foot] = FootReference(False, pos, rot, vel, acc, 0.0, np.zeros((4, 3)))
+            else:  # landing: force bound ramps up after touch-down
+                pos, rot = self.landing
+                bound = full * min(1.0, max(0.0, (tau - t_land) / self.ramp_s))
+                feet[foot] = FootReference(True, pos, rot, np.zeros(6), np.zeros(6), bound, f)
+        return feet
+
+    def final_stance(self) -> dict:
+        """Sole poses of both feet after the step (the next plan's lift-off poses)."""
+        poses = dict(self.stance_poses)
+        poses[self.swing_foot] = self.landing
+        return poses
+
+
+def standing_reference(com_pos_w: np.ndarray, sole_poses: dict, weight_n: float) -> CentroidalReference:
+    """Stand still: CoM held at ``com_pos_w``, both feet in contact, the weight shared."""
+    share = np.tile([0.0, 0.0, weight_n / 8], (4, 1))
+    feet = {foot: FootReference(True, pos, rot, np.zeros(6), np.zeros(6), 2.0 * weight_n, share)
+            for foot, (pos, rot) in sole_poses.items()}
+    zero = np.zeros(3)
+    return CentroidalReference(np.asarray(com_pos_w, float), zero, zero, zero, zero, feet)

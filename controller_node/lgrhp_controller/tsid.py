@@ -1,0 +1,256 @@
+"""Task-space inverse dynamics for Talos (the approach of TSID), one QP per control tick.
+
+Decision variables x = [dv (nv), f (12 per stance foot)]: the generalised acceleration and
+the 3D forces at the 4 sole corners of each stance foot (world frame), as in the centroidal
+plan. The joint torques follow from the actuated rows of the dynamics and are bounded.
+
+Equalities: the floating-base rows of  M dv + h = J_c^T f  (6), and each stance foot's sole
+acceleration  J dv + J_dot v = -kd v_foot  (6 per foot: a contact that does not slide or turn).
+Inequalities: per corner a friction pyramid and a unilateral force (together the centre of
+pressure stays in the sole rectangle), each foot's total normal force below the force ramp's
+bound, and |tau| below the URDF's effort limits.
+Cost (weighted least squares, weights and gains in the config's ``controller`` section):
+centroidal momentum rate (CoM PD on the plan's CoM and the plan's force-implied acceleration;
+angular momentum P on the plan's L), the swing sole's pose (PD on the min-jerk swing), the base
+orientation (upright, yaw following the feet), a posture (the SRDF half_sitting), the corner
+forces toward the plan's, and a small acceleration regularisation.
+
+Solved with ProxSuite's dense ProxQP; one solver per contact mode (both feet, left, right), so
+each keeps its dimensions and warm start.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import load_config
+from lgrhp_core.talos import load_talos
+from lgrhp_controller.reference import CentroidalReference
+
+
+@dataclass
+class ControlOutput:
+    """tau (na,) joint torques; dv (nv,); forces {foot: (4, 3)} world frame; the measured
+    CoM (3,), angular momentum about the CoM (3,) and sole positions {foot: (3,)}."""
+
+    tau: np.ndarray
+    dv: np.ndarray
+    forces: dict
+    com_w: np.ndarray
+    ang_mom_w: np.ndarray
+    sole_pos_w: dict
+    qp_status: str
+
+
+class QpInfeasible(RuntimeError):
+    """The inverse-dynamics QP has no solution at this state."""
+
+
+class WholeBodyController:
+    """Inverse dynamics of the Pinocchio Talos model (``lgrhp_core.talos``), joints in Pinocchio order."""
+
+    def __init__(self) -> None:
+        import pinocchio as pin
+
+        cfg = load_config()
+        self.cfg = cfg["controller"]
+        self.talos = load_talos()
+        self.model = self.talos.model
+        self.data = self.model.createData()
+        self.nv, self.na = self.model.nv, self.model.nv - 6
+        self.mass_kg = self.talos.mass_kg
+        self.weight_n = self.mass_kg * 9.81
+        self.mu = float(cfg["contact"]["friction_coefficient"])
+        self.tau_max = np.array(self.model.effortLimit[6:])
+        self.corners_sole = self.talos.foot.corners_sole.copy()
+        self.sole_ids = dict(self.talos.sole_frame_ids)
+        self.base_id = self.model.getFrameId("base_link")
+        self.q_posture = self.talos.q_reference.copy()
+        self.joint_names = [self.model.names[i] for i in range(2, self.model.njoints)]
+        g = self.cfg["gains"]
+        self.kp = {k: float(v) for k, v in g.items()}
+        self.w = {k: float(v) for k, v in self.cfg["weights"].items()}
+        self._pin = pin
+        self._qps: dict = {}
+        self._lower = np.tril_indices(self.nv, -1)
+        # the legs move freely to place the CoM; torso, arms and head stay near the posture
+        # (left free, the QP swings the weak arm joints into their torque limits for momentum)
+        legs = np.array([name.startswith("leg_") for name in self.joint_names])
+        self.posture_weights = np.where(legs, self.w["posture_legs"], self.w["posture_upper_body"])
+
+    # -- kinematics -----------------------------------------------------------------------
+    def sole_poses(self, q: np.ndarray) -> dict:
+        """{foot: (pos (3,), rot (3, 3))} world placements of the sole frames."""
+        pin = self._pin
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return {f: (self.data.oMf[i].translation.copy(), self.data.oMf[i].rotation.copy()) for f, i in self.sole_ids.items()}
+
+    def _update(self, q: np.ndarray, v: np.ndarray) -> None:
+        pin, m, d = self._pin, self.model, self.data
+        pin.computeAllTerms(m, d, q, v)  # M, nle, joint Jacobians, CoM, Jcom, centroidal map Ag
+        pin.updateFramePlacements(m, d)
+        pin.dccrba(m, d, q, v)  # Ag and its time derivative
+        pin.forwardKinematics(m, d, q, v, np.zeros(self.nv))  # accelerations with dv = 0: the drifts J_dot v
+
+    def _frame_terms(self, frame_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J (6, nv), drift J_dot v (6,), velocity (6,)) of a frame, world-aligned at its origin."""
+        pin = self._pin
+        rf = pin.LOCAL_WORLD_ALIGNED
+        jac = pin.getFrameJacobian(self.model, self.data, frame_id, rf)
+        drift = pin.getFrameClassicalAcceleration(self.model, self.data, frame_id, rf).vector
+        vel = pin.getFrameVelocity(self.model, self.data, frame_id, rf).vector
+        return jac, drift, vel
+
+    # -- the QP ---------------------------------------------------------------------------
+    def _solver(self, stance: tuple, n: int, n_eq: int, n_in: int):
+        import proxsuite
+
+        if stance not in self._qps:
+            qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
+            qp.settings.eps_abs = 1e-6
+            qp.settings.verbose = False
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._qps[stance] = [qp, False]
+        return self._qps[stance]
+
+    def _solve(self, key: tuple, h, g, eq_a, eq_b, c_in, l_in, u_in):
+        """(x or None, status) of one QP, warm-started from this contact mode's last solution."""
+        entry = self._solver(key, h.shape[0], eq_a.shape[0], c_in.shape[0])
+        qp = entry[0]
+        if not entry[1]:
+            qp.init(h, g, eq_a, eq_b, c_in, l_in, u_in)
+            entry[1] = True
+        else:
+            qp.update(h, g, eq_a, eq_b, c_in, l_in, u_in)
+        qp.solve()
+        status = str(qp.results.info.status).split(".")[-1]
+        x = qp.results.x
+        if "SOLVED" not in status or not np.all(np.isfinite(x)):
+            return None, status
+        return x.copy(), status
+
+    def compute(self, q: np.ndarray, v: np.ndarray, ref: CentroidalReference) -> ControlOutput:
+        """Torques for state (q (nq,), v (nv,)) in Pinocchio conventions tracking ``ref``.
+
+        The QP is assembled with block operations (no per-row Python loops): at 500 Hz the
+        assembly, not the solve, is what costs time in Python.
+        """
+        pin = self._pin
+        self._update(q, v)
+        d, nv, na, w = self.data, self.nv, self.na, self.w
+        stance = tuple(f for f in (LEFT, RIGHT) if ref.feet[f].in_contact)
+        nf = 12 * len(stance)
+        n = nv + nf
+        h = np.zeros((n, n))
+        g = np.zeros(n)
+
+        def cost(jac: np.ndarray, target: np.ndarray, weight: float) -> None:
+            """weight |jac dv - target|^2 on the acceleration block."""
+            h[:nv, :nv] += weight * (jac.T @ jac)
+            g[:nv] -= weight * (jac.T @ target)
+
+        com, com_vel = d.com[0].copy(), d.vcom[0].copy()
+        ang_mom = d.Ag[3:6] @ v
+        drift_h = d.dAg @ v
+        kp_c = self.kp["com_kp"]
+        com_acc_des = ref.com_acc_w + kp_c * (ref.com_pos_w - com) + 2 * np.sqrt(kp_c) * (ref.com_vel_w - com_vel)
+        ang_rate_des = ref.ang_mom_rate_w + self.kp["angular_momentum_kp"] * (ref.ang_mom_w - ang_mom)
+        # horizontal and vertical CoM weights apart: the vertical one may be set lower so that
+        # the legs' torque limits, not the plan's CoM height, bound how deep the robot squats
+        lin_w = np.sqrt(w["momentum_linear"] * np.array([1.0, 1.0, w.get("momentum_linear_z_factor", 1.0)])) / self.mass_kg
+        cost(lin_w[:, None] * d.Ag[0:3], lin_w * (self.mass_kg * com_acc_des - drift_h[0:3]), 1.0)
+        cost(d.Ag[3:6], ang_rate_des - drift_h[3:6], w["momentum_angular"])
+
+        # base orientation: upright, yaw between the feet's yaws
+        soles = {f: d.oMf[i] for f, i in self.sole_ids.items()}
+        heading = soles[LEFT].rotation[:2, 0] + soles[RIGHT].rotation[:2, 0]
+        rot_des = pin.rpy.rpyToMatrix(0.0, 0.0, float(np.arctan2(heading[1], heading[0])))
+        jb, driftb, velb = self._frame_terms(self.base_id)
+        err = pin.log3(rot_des @ d.oMf[self.base_id].rotation.T)  # world-frame rotation error
+        kp_b = self.kp["base_orientation_kp"]
+        cost(jb[3:6], kp_b * err - 2 * np.sqrt(kp_b) * velb[3:6] - driftb[3:6], w["base_orientation"])
+
+        # posture and regularisation: diagonal terms
+        kp_p = self.kp["posture_kp"]
+        q_err = pin.difference(self.model, q, self.q_posture)[6:]
+        idx = np.arange(6, nv)
+        h[idx, idx] += self.posture_weights
+        g[6:nv] -= self.posture_weights * (kp_p * q_err - 2 * np.sqrt(kp_p) * v[6:])
+        h[np.arange(nv), np.arange(nv)] += w["acceleration_regularisation"]
+
+        eq_a = np.zeros((6 + 6 * len(stance), n))
+        eq_b = np.zeros(6 + 6 * len(stance))
+        c_in = np.zeros((21 * len(stance) + na, n))
+        l_in = np.full(c_in.shape[0], -1e20)
+        u_in = np.zeros(c_in.shape[0])
+        jc_all = np.zeros((nf, nv))
+        sole_pos = {}
+        for foot in (LEFT, RIGHT):
+            fr = ref.feet[foot]
+            jac, drift, vel = self._frame_terms(self.sole_ids[foot])
+            placement = soles[foot]
+            rot = placement.rotation
+            sole_pos[foot] = placement.translation.copy()
+            if not fr.in_contact:
+                kp_f = self.kp["swing_foot_kp"]
+                err6 = np.r_[fr.pos_w - placement.translation, pin.log3(fr.rot_w @ rot.T)]
+                acc_des = fr.acc_w + kp_f * err6 + 2 * np.sqrt(kp_f) * (fr.vel_w - vel)
+                cost(jac, acc_des - drift, w["swing_foot"])
+                continue
+            i = stance.index(foot)
+            eq_a[6 + 6 * i:12 + 6 * i, :nv] = jac
+            eq_b[6 + 6 * i:12 + 6 * i] = -drift - self.kp["contact_kp"] * vel
+            # corner point Jacobians: J_lin - [r]x J_ang with r = R c
+            r = self.corners_sole @ rot.T  # (4, 3)
+            skews = np.zeros((4, 3, 3))
+            skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+            skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
+            jc_all[12 * i:12 * i + 12] = (jac[None, 0:3] - skews @ jac[3:6]).reshape(12, nv)
+            # per corner: 4 pyramid facets (<= 0) and the unilateral normal force (>= min)
+            normal, t1, t2 = rot[:, 2], rot[:, 0], rot[:, 1]
+            block = np.array([t1 - self.mu * normal, -t1 - self.mu * normal, t2 - self.mu * normal,
+                              -t2 - self.mu * normal, normal])
+            rows = slice(21 * i, 21 * i + 21)
+            cols = slice(nv + 12 * i, nv + 12 * i + 12)
+            for c in range(4):  # block diagonal, one 5 x 3 block per corner
+                c_in[21 * i + 5 * c:21 * i + 5 * c + 5, nv + 12 * i + 3 * c:nv + 12 * i + 3 * c + 3] = block
+            c_in[21 * i + 20, cols] = np.tile(normal, 4)
+            lo = np.full(21, -1e20)
+            lo[4:20:5] = float(self.cfg["min_normal_force_n"])
+            hi = np.zeros(21)
+            hi[4:20:5] = 1e20
+            hi[20] = max(fr.max_normal_force_n, 0.0)  # the total normal force: the force ramp
+            l_in[rows], u_in[rows] = lo, hi
+            # forces toward the plan's
+            fi = np.arange(nv + 12 * i, nv + 12 * i + 12)
+            h[fi, fi] += w["force_reference"]
+            g[cols] -= w["force_reference"] * fr.corner_forces_w.reshape(12)
+
+        # dynamics M dv + h = S^T tau + Jc^T f: floating-base rows equal, joint rows give tau
+        m_full = d.M.copy()  # Pinocchio fills the upper triangle only
+        m_full[self._lower] = m_full.T[self._lower]
+        eq_a[:6, :nv] = m_full[:6]
+        eq_a[:6, nv:] = -jc_all[:, :6].T
+        eq_b[:6] = -d.nle[:6]
+        tau_rows = slice(21 * len(stance), None)
+        c_in[tau_rows, :nv] = m_full[6:]
+        c_in[tau_rows, nv:] = -jc_all[:, 6:].T
+        l_in[tau_rows] = -self.tau_max - d.nle[6:]
+        u_in[tau_rows] = self.tau_max - d.nle[6:]
+
+        x, status = self._solve(stance, h, g, eq_a, eq_b, c_in, l_in, u_in)
+        if x is None:
+            # No torques within the limits keep the stance feet flat with forces in their cones:
+            # solve without the torque rows (the torques are clipped below) rather than give up.
+            contact_rows = slice(0, 21 * len(stance))
+            x, status = self._solve(stance + ("relaxed",), h, g, eq_a, eq_b, c_in[contact_rows], l_in[contact_rows],
+                                    u_in[contact_rows])
+            if x is None:
+                raise QpInfeasible(f"inverse-dynamics QP: {status} (also without torque limits)")
+            status += "_WITHOUT_TORQUE_LIMITS"
+        dv, f = x[:nv], x[nv:]
+        tau = m_full[6:] @ dv + d.nle[6:] - jc_all[:, 6:].T @ f
+        forces = {foot: f[12 * i:12 * i + 12].reshape(4, 3) for i, foot in enumerate(stance)}
+        return ControlOutput(np.clip(tau, -self.tau_max, self.tau_max), dv, forces, com, ang_mom, sole_pos, status)

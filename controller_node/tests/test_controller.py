@@ -1,0 +1,163 @@
+"""The controller's pieces: references against finite differences (analytic derivatives are
+checked numerically, as Crocoddyl does), the QP's solution against the full rigid-body
+dynamics, and the plan schedule."""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_controller.reference import PlanReference, SwingTrajectory, foot_rotation_from_corners, standing_reference
+from lgrhp_controller.tracking import PlanSchedule
+from lgrhp_controller.tsid import WholeBodyController
+
+
+@pytest.fixture(scope="module")
+def wbc():
+    return WholeBodyController()
+
+
+@pytest.fixture(scope="module")
+def flat_plan():
+    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.to.formulation import baseline
+
+    terrain = generate_terrain("CS1", 3)
+    episode = RhpLoop(baseline(1), online=False).run_episode(terrain, max_cycles=1)
+    assert not episode.failed
+    return episode.plans[0]
+
+
+def _fd(f, t, h=1e-5):
+    return (f(t + h) - f(t - h)) / (2 * h)
+
+
+def test_swing_trajectory_derivatives_and_ends():
+    rot1 = pin.rpy.rpyToMatrix(0.1, -0.15, 0.05)
+    traj = SwingTrajectory([0, 0.1, 0.0], np.eye(3), [0.5, 0.12, 0.08], rot1, 1.0, 2.0, clearance_m=0.06)
+    for t in np.linspace(1.05, 1.95, 7):
+        pos, rot, vel, acc = traj.at(t)
+        np.testing.assert_allclose(vel[:3], _fd(lambda s: traj.at(s)[0], t), atol=1e-6)
+        np.testing.assert_allclose(acc[:3], _fd(lambda s: traj.at(s)[2][:3], t), atol=1e-4)
+        # angular velocity: R_dot R^T = [omega]x
+        r_dot = _fd(lambda s: traj.at(s)[1], t)
+        omega = r_dot @ rot.T
+        np.testing.assert_allclose([omega[2, 1], omega[0, 2], omega[1, 0]], vel[3:], atol=1e-6)
+    p0, r0, v0, _ = traj.at(1.0)
+    p1, r1, v1, _ = traj.at(2.0)
+    np.testing.assert_allclose(p0, [0, 0.1, 0.0], atol=1e-12)
+    np.testing.assert_allclose(p1, [0.5, 0.12, 0.08], atol=1e-12)
+    np.testing.assert_allclose(r1, rot1, atol=1e-12)
+    np.testing.assert_allclose(np.r_[v0, v1], 0.0, atol=1e-12)
+    assert traj.at(1.5)[0][2] == pytest.approx(0.08 + 0.06, abs=1e-9)  # apex above the higher end
+
+
+def test_plan_reference_follows_the_plan(flat_plan, wbc):
+    plan = flat_plan
+    soles = wbc.sole_poses(wbc.talos.q_reference)
+    ref = PlanReference(plan, 0, 10.0, soles, wbc.talos.foot.sole_to_box_bottom_m, wbc.weight_n, 0.05, 0.06)
+    # at the knots: the plan's CoM state; in between: velocity = d/dt position
+    for k in (0, 5, 8, 13, 20):
+        r = ref.at(10.0 + plan.knot_times_s[k])
+        np.testing.assert_allclose(r.com_pos_w, plan.com_pos_w[k], atol=1e-9)
+        np.testing.assert_allclose(r.com_vel_w, plan.com_vel_w[k], atol=1e-9)
+        np.testing.assert_allclose(r.ang_mom_w, plan.ang_mom_w[k], atol=1e-9)
+    mid = 10.0 + 0.5 * (plan.knot_times_s[3] + plan.knot_times_s[4])
+    np.testing.assert_allclose(ref.at(mid).com_vel_w, _fd(lambda s: ref.at(s).com_pos_w, mid), atol=1e-6)
+    # the acceleration is the plan's force over the mass plus gravity (forward Euler per interval)
+    k = 3
+    r = ref.at(10.0 + plan.knot_times_s[k] + 1e-4)
+    np.testing.assert_allclose(r.com_acc_w, plan.contact_force_w[k].sum(0) / plan.mass_kg + [0, 0, -9.81], atol=1e-9)
+    dt = plan.knot_times_s[k + 1] - plan.knot_times_s[k]
+    np.testing.assert_allclose(plan.com_vel_w[k] + dt * r.com_acc_w, plan.com_vel_w[k + 1], atol=1e-6)
+    # contact schedule: swing foot free during the swing phase, force bound ramps around it
+    t_lift = 10.0 + plan.phase_durations_s[0]
+    t_land = t_lift + plan.phase_durations_s[1]
+    swing = plan.swing_foot
+    assert ref.at(t_lift - 0.5 * 0.05).feet[swing].max_normal_force_n == pytest.approx(wbc.weight_n, rel=1e-6)
+    assert not ref.at(0.5 * (t_lift + t_land)).feet[swing].in_contact
+    assert ref.at(t_land + 0.01).feet[swing].in_contact
+    land_pos, land_rot = ref.landing
+    slot = slice(0, 4) if swing == LEFT else slice(4, 8)
+    corners = plan.contact_pos_w[plan.executed_end_knot, slot]
+    np.testing.assert_allclose(land_rot.T @ (corners.mean(0) - land_pos), [0, 0, -wbc.talos.foot.sole_to_box_bottom_m],
+                               atol=1e-6)
+    np.testing.assert_allclose(land_rot @ land_rot.T, np.eye(3), atol=1e-12)
+
+
+def test_foot_rotation_from_corners_recovers_the_sole_frame(wbc):
+    rot = pin.rpy.rpyToMatrix(0.12, -0.08, 0.3)
+    corners = (rot @ wbc.talos.foot.corners_sole.T).T + [1.0, 2.0, 0.3]
+    np.testing.assert_allclose(foot_rotation_from_corners(corners), rot, atol=1e-12)
+
+
+def test_qp_solution_satisfies_the_rigid_body_dynamics(wbc):
+    rng = np.random.default_rng(0)
+    q = wbc.talos.q_reference.copy()
+    q[7:] += rng.normal(0, 0.02, wbc.na)
+    v = rng.normal(0, 0.05, wbc.nv)
+    soles = wbc.sole_poses(q)
+    com = wbc.talos.com(q)
+    for stance in ((LEFT, RIGHT), (LEFT,)):
+        ref = standing_reference(com + [0.01, -0.01, -0.01], soles, wbc.weight_n)
+        for foot in (LEFT, RIGHT):
+            if foot not in stance:
+                ref.feet[foot].in_contact = False
+        out = wbc.compute(q, v, ref)
+        m = pin.crba(wbc.model, wbc.model.createData(), q)
+        m = np.triu(m) + np.triu(m, 1).T
+        h = pin.rnea(wbc.model, wbc.model.createData(), q, v, np.zeros(wbc.nv))
+        data = wbc.model.createData()
+        pin.computeJointJacobians(wbc.model, data, q)
+        pin.framesForwardKinematics(wbc.model, data, q)
+        generalized = np.zeros(wbc.nv)
+        generalized[6:] = out.tau
+        for foot, forces in out.forces.items():
+            fid = wbc.sole_ids[foot]
+            jac = pin.getFrameJacobian(wbc.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            rot = data.oMf[fid].rotation
+            for corner, f in zip(wbc.talos.foot.corners_sole, forces):
+                r = rot @ corner
+                j_point = jac[:3] - pin.skew(r) @ jac[3:]
+                generalized += j_point.T @ f
+                fn = f @ rot[:, 2]
+                assert fn >= -1e-6
+                assert np.linalg.norm(f - fn * rot[:, 2]) <= np.sqrt(2) * wbc.mu * fn + 1e-6  # in the pyramid
+        assert set(out.forces) == set(stance)
+        np.testing.assert_allclose(m @ out.dv + h, generalized, atol=1e-4)
+        assert np.all(np.abs(out.tau) <= wbc.tau_max + 1e-9)
+        # stance feet do not accelerate (beyond the drift correction of their small velocity)
+        pin.forwardKinematics(wbc.model, data, q, v, out.dv)
+        for foot in stance:
+            acc = pin.getFrameClassicalAcceleration(wbc.model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
+            vel = pin.getFrameVelocity(wbc.model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
+            np.testing.assert_allclose(acc, -wbc.kp["contact_kp"] * vel, atol=1e-5)
+
+
+def test_schedule_waits_in_synchronized_mode_and_stands_in_realtime(flat_plan, wbc):
+    soles = wbc.sole_poses(wbc.talos.q_reference)
+    com = wbc.talos.com(wbc.talos.q_reference)
+    args = (wbc.weight_n, wbc.talos.foot.sole_to_box_bottom_m, 0.05, 0.06, 0.5)
+    for synchronized in (True, False):
+        sched = PlanSchedule(*args, synchronized=synchronized)
+        assert sched.reference(0.1, soles, com).cycle == -1  # standing before the first plan
+        sched.add_plan(flat_plan, 0)
+        r = sched.reference(0.6, soles, com)
+        assert r.cycle == 0 and sched.current.t0 == pytest.approx(0.6)
+        end = sched.current.end_time_s
+        after = sched.reference(end + 0.001, soles, com)
+        assert len(sched.steps) == 1 and sched.steps[0].cycle == 0
+        if synchronized:
+            assert after is None  # wait for cycle 1
+            sched.add_plan(flat_plan, 1)
+            r1 = sched.reference(end + 0.001, soles, com)
+            assert r1.cycle == 1 and sched.current.t0 == pytest.approx(end)  # starts at the boundary
+        else:
+            assert after is not None and after.cycle == -1  # stands
+            sched.add_plan(flat_plan, 1)
+            assert sched.reference(end + 0.3, soles, com).cycle == 1 and sched.current.t0 == pytest.approx(end + 0.3)
+    sched.no_more_plans = True
+    sched.reference(sched.current.end_time_s + 0.01, soles, com)
+    assert sched.done
