@@ -39,3 +39,147 @@ def report_summary(reports: list) -> str:
     if failed:
         lines.append(f"first failure: cycle {failed[0].cycle}: {failed[0].message}")
     return "\n".join(lines)
+
+
+FALL_COM_ERROR_M = 0.2  # the controller's default fall_com_error_m
+
+
+def _messages(bag: str | Path, topic: str, msg_type):
+    from rclpy.serialization import deserialize_message
+
+    return [(m.log_time_ns, deserialize_message(m.data, msg_type)) for m in BagReader(Path(bag)).messages(topics=[topic])]
+
+
+def _xyz(v) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def tracking_series(bag: str | Path) -> dict[str, np.ndarray]:
+    """The controller's /lgrhp/tracking_error samples as arrays (N = samples): ``t`` (N,) [s]
+    simulated time, ``cycle`` (N,), ``swing_foot`` (N,), ``com``/``com_ref``/``com_err``/``ang_mom_err``
+    (N, 3), ``foot_err`` (N, 2, 3) [left, right], ``contact`` (N, 2), ``qp_time_s`` (N,)."""
+    from lgrhp_msgs.msg import TrackingError
+
+    rows = [m for _, m in _messages(bag, "/lgrhp/tracking_error", TrackingError)]
+    return {
+        "t": np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in rows]),
+        "cycle": np.array([m.cycle for m in rows], dtype=int),
+        "swing_foot": np.array([m.swing_foot for m in rows], dtype=int),
+        "com": np.array([_xyz(m.com_pos_w) for m in rows]).reshape(-1, 3),
+        "com_ref": np.array([_xyz(m.com_ref_w) for m in rows]).reshape(-1, 3),
+        "com_err": np.array([_xyz(m.com_pos_err_w) for m in rows]).reshape(-1, 3),
+        "ang_mom_err": np.array([_xyz(m.ang_mom_err_w) for m in rows]).reshape(-1, 3),
+        "foot_err": np.array([[_xyz(m.left_foot_err_w), _xyz(m.right_foot_err_w)] for m in rows]).reshape(-1, 2, 3),
+        "contact": np.array([[m.left_in_contact, m.right_in_contact] for m in rows], dtype=bool).reshape(-1, 2),
+        "qp_time_s": np.array([m.qp_time_s for m in rows]),
+    }
+
+
+def landing_errors(series: dict) -> list[tuple[int, float]]:
+    """[(cycle, |landing error| [m])] per walked step: the swing sole's distance from its planned
+    landing at the last sample of the step (the end of its landing phase)."""
+    out = []
+    cycles = series["cycle"]
+    for c in sorted(set(cycles[cycles >= 0].tolist())):
+        last = np.flatnonzero(cycles == c)[-1]
+        nxt = last + 1
+        if nxt >= len(cycles) or cycles[nxt] == c:
+            continue  # the step was not finished when the run ended
+        foot = series["swing_foot"][last]
+        out.append((int(c), float(np.linalg.norm(series["foot_err"][last, foot]))))
+    return out
+
+
+def tracking_summary(bag: str | Path) -> dict:
+    """Walked steps, CoM tracking RMS, landing errors, whether the robot fell, controller time,
+    and the simulator's last real-time factor."""
+    from std_msgs.msg import Float64
+
+    s = tracking_series(bag)
+    walking = s["cycle"] >= 0
+    com_err = np.linalg.norm(s["com_err"], axis=1)
+    landings = landing_errors(s)
+    rtf = _messages(bag, "/lgrhp/sim/real_time_factor", Float64)
+    return {
+        "samples": int(len(s["t"])),
+        "steps_walked": len(landings),
+        "com_rms_m": float(np.sqrt(np.mean(com_err[walking] ** 2))) if walking.any() else float("nan"),
+        "com_max_m": float(com_err[walking].max()) if walking.any() else float("nan"),
+        "landing_errors_m": landings,
+        "fell": bool((com_err >= FALL_COM_ERROR_M).any()),
+        "qp_time_mean_s": float(s["qp_time_s"].mean()) if len(s["t"]) else float("nan"),
+        "sim_time_s": float(s["t"][-1]) if len(s["t"]) else 0.0,
+        "real_time_factor": float(rtf[-1][1].data) if rtf else float("nan"),
+    }
+
+
+def format_tracking(summary: dict) -> str:
+    if not summary["samples"]:
+        return "no tracking errors recorded (no controller in this run)"
+    land = summary["landing_errors_m"]
+    worst = max((e for _, e in land), default=float("nan"))
+    return "\n".join([
+        f"steps walked: {summary['steps_walked']}   robot fell: {'YES' if summary['fell'] else 'no'}   "
+        f"simulated {summary['sim_time_s']:.2f} s, real-time factor {summary['real_time_factor']:.2f}",
+        f"CoM tracking: RMS {1000 * summary['com_rms_m']:.1f} mm, max {1000 * summary['com_max_m']:.1f} mm",
+        "foot landing error [mm]: " + (", ".join(f"{1000 * e:.1f}" for _, e in land) or "-")
+        + (f"   (worst {1000 * worst:.1f})" if land else ""),
+        f"controller: {1000 * summary['qp_time_mean_s']:.2f} ms per tick (wall)",
+    ])
+
+
+def bag_report(bag: str | Path, out_dir: str | Path) -> str:
+    """The paper-style tables of a run and its plots (planned against tracked CoM, landing error
+    per step, compute time against budget per cycle) written to ``out_dir``; returns the text."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    reports = cycle_reports(bag)
+    names = {0: "ONLINE", 1: "TIMEOUT", 2: "FAILED"}
+    lines = ["## Cycles", "", report_summary(reports), "",
+             "| cycle | status | budget [s] | oracle [s] | solve [s] | total [s] | total / budget | iterations |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {r.cycle} | {names.get(r.status, r.status)} | {r.time_budget_s:.3f} | {r.oracle_time_s:.4f} | "
+              f"{r.solve_time_s:.3f} | {r.total_time_s:.3f} | {100 * r.total_time_s / max(r.time_budget_s, 1e-9):.1f}% | "
+              f"{r.iterations} |" for r in reports]
+    summary = tracking_summary(bag)
+    lines += ["", "## Tracking", "", format_tracking(summary)]
+    if summary["landing_errors_m"]:
+        lines += ["", "| step (cycle) | landing error [mm] |", "| --- | --- |"]
+        lines += [f"| {c} | {1000 * e:.1f} |" for c, e in summary["landing_errors_m"]]
+    text = "\n".join(lines)
+    (out_dir / "report.md").write_text(text + "\n")
+
+    s = tracking_series(bag)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for i, (ax, axis) in enumerate(zip(axes, "xyz")):
+        ax.plot(s["t"], s["com_ref"][:, i], "k--", lw=1, label="planned")
+        ax.plot(s["t"], s["com"][:, i], lw=1.2, label="tracked")
+        ax.set_ylabel(f"CoM {axis} [m]")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("simulated time [s]")
+    fig.tight_layout()
+    fig.savefig(out_dir / "com_tracking.png", dpi=120)
+    plt.close(fig)
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.5))
+    land = summary["landing_errors_m"]
+    ax1.bar([c for c, _ in land], [1000 * e for _, e in land])
+    ax1.axhline(30, color="r", ls="--", lw=1, label="3 cm target")
+    ax1.set_xlabel("step (cycle)")
+    ax1.set_ylabel("foot landing error [mm]")
+    ax1.legend(fontsize=8)
+    ax2.bar([r.cycle - 0.2 for r in reports], [r.time_budget_s for r in reports], 0.4, label="budget")
+    ax2.bar([r.cycle + 0.2 for r in reports], [r.total_time_s for r in reports], 0.4, label="compute (oracle + TO)")
+    ax2.set_xlabel("cycle")
+    ax2.set_ylabel("[s]")
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "steps_and_cycles.png", dpi=120)
+    plt.close(fig)
+    return text

@@ -33,6 +33,7 @@ def stamp_s(stamp) -> float:
 
 def make_controller():
     from rclpy.node import Node
+    from rclpy.event_handler import PublisherEventCallbacks
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from lgrhp_core import LEFT, RIGHT
@@ -46,7 +47,8 @@ def make_controller():
 
     class Controller(Node):
         def __init__(self) -> None:
-            super().__init__("controller")
+            # no parameter services: their waitables are polled on every 500 Hz state message
+            super().__init__("controller", start_parameter_services=False)
             self.mode = self.declare_parameter("mode", "synchronized").value
             if self.mode not in ("synchronized", "realtime"):
                 self.get_logger().error(f"unknown mode {self.mode!r} (expected 'synchronized' or 'realtime')")
@@ -75,8 +77,9 @@ def make_controller():
             self.waiting_state = None
             self.last_tau = np.zeros(self.wbc.na)
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-            self.pub_cmd = self.create_publisher(JointCommand, TOPIC_COMMAND, qos)
-            self.pub_track = self.create_publisher(TrackingError, TOPIC_TRACKING, qos)
+            quiet = PublisherEventCallbacks(use_default_callbacks=False)
+            self.pub_cmd = self.create_publisher(JointCommand, TOPIC_COMMAND, qos, event_callbacks=quiet)
+            self.pub_track = self.create_publisher(TrackingError, TOPIC_TRACKING, qos, event_callbacks=quiet)
             self.create_subscription(JointState, TOPIC_JOINT_STATES, self.on_joints, qos)
             self.create_subscription(Odometry, TOPIC_BASE_STATE, self.on_base, qos)
             self.create_subscription(CentroidalPlan, TOPIC_PLAN, self.on_plan, 10)
@@ -175,23 +178,31 @@ def make_controller():
             cmd.position = (self.q[7:] + self.v[6:] * dt + 0.5 * dv[6:] * dt * dt).tolist()
             cmd.velocity = (self.v[6:] + dv[6:] * dt).tolist()
             self.pub_cmd.publish(cmd)
-            self.compute_s += time.perf_counter() - t0
+            compute_s = time.perf_counter() - t0
+            self.compute_s += compute_s
             self.ticks += 1
             if out is not None and t - self.last_tracking_t >= self.tracking_period_s - 1e-9:
                 self.last_tracking_t = t
-                self._publish_tracking(joints.header.stamp, ref, out)
+                self._publish_tracking(joints.header.stamp, ref, out, compute_s)
             self._check_done(t)
 
-        def _publish_tracking(self, stamp, ref, out) -> None:
+        def _publish_tracking(self, stamp, ref, out, compute_s: float) -> None:
             msg = self._tracking_msg()
             msg.header.stamp = stamp
             msg.header.frame_id = "world"
-            msg.cycle = max(ref.cycle, 0) if ref.cycle >= 0 else 0
-            for field, value in (("com_pos_err_w", out.com_w - ref.com_pos_w), ("ang_mom_err_w", out.ang_mom_w - ref.ang_mom_w),
+            msg.cycle = int(ref.cycle)
+            cur = self.schedule.current
+            msg.swing_foot = int(cur.swing_foot) if cur is not None else 0
+            msg.left_in_contact, msg.right_in_contact = bool(ref.feet[0].in_contact), bool(ref.feet[1].in_contact)
+            for field, value in (("com_pos_w", out.com_w), ("com_ref_w", ref.com_pos_w),
+                                 ("com_pos_err_w", out.com_w - ref.com_pos_w), ("ang_mom_err_w", out.ang_mom_w - ref.ang_mom_w),
+                                 ("left_foot_pos_w", out.sole_pos_w[0]), ("right_foot_pos_w", out.sole_pos_w[1]),
                                  ("left_foot_err_w", out.sole_pos_w[0] - ref.feet[0].pos_w),
                                  ("right_foot_err_w", out.sole_pos_w[1] - ref.feet[1].pos_w)):
                 vec = getattr(msg, field)
                 vec.x, vec.y, vec.z = (float(c) for c in value)
+            msg.qp_time_s = float(compute_s)
+            msg.qp_status = out.qp_status
             self.pub_track.publish(msg)
 
         def _check_done(self, t: float) -> None:

@@ -10,22 +10,46 @@ from pathlib import Path
 from lgrhp_cli.graph import launch, new_run_name, repo_root, ros_arg_list, ros_args
 
 
+def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dict[str, str], int]:
+    """The graph's node command lines ({name: command}) and the number of cycles to walk."""
+    from lgrhp_core.terrain import Terrain
+    from lgrhp_core.terrain_gen import generate_terrain
+
+    if args.terrain:
+        terrain_path = Path(args.terrain).resolve()
+        terrain = Terrain.load(terrain_path)  # a bad file fails here, with the fault named
+        source = {"terrain_file": str(terrain_path)}
+    else:
+        terrain = generate_terrain(args.family, args.seed)
+        source = {"family": args.family, "seed": args.seed}
+    cycles = min(args.cycles, terrain.episode_steps) if args.cycles > 0 else terrain.episode_steps
+    planner = {"method": args.method, "prediction_steps": args.prediction_steps, "online": "true",
+               "max_cycles": cycles, "exit_when_done": "false", "wait_for_subscribers_s": 10.0}
+    nodes = {
+        "recorder": f"lgrhp-recorder {ros_args({'output_dir': bag_dir.resolve(), 'bag_name': name})}",
+        "terrain": f"lgrhp-terrain {ros_args(source)}",
+        "planner": f"lgrhp-planner {ros_args(planner)}",
+    }
+    if args.method == "lgrhp":
+        nodes["oracle"] = "lgrhp-oracle"
+    if args.no_sim:
+        planner["exit_when_done"] = "true"  # planning only: the planner ends the run
+        nodes["planner"] = f"lgrhp-planner {ros_args(planner)}"
+    else:
+        nodes["sim"] = f"lgrhp-sim {ros_args({'mode': args.sim_mode})}"
+        nodes["controller"] = f"lgrhp-controller {ros_args({'mode': args.sim_mode, 'expected_cycles': cycles})}"
+    return nodes, cycles
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from lgrhp_bags.analysis import cycle_reports, report_summary
-    from lgrhp_bags.reader import bag_info
+    from lgrhp_bags.analysis import cycle_reports, format_tracking, report_summary, tracking_summary
+    from lgrhp_bags.reader import BagError, bag_info
+    from lgrhp_core.terrain import TerrainError
 
     root = repo_root()
     name = args.name or new_run_name()
     bag_dir = (root / "bags" / "runs") if args.output_dir is None else Path(args.output_dir)
     run_dir = Path(args.run_dir) if args.run_dir else root / "build" / "runs" / name
-    terrain = {"terrain_file": str(Path(args.terrain).resolve())} if args.terrain else {"family": args.family, "seed": args.seed}
-    planner = {"method": args.method, "prediction_steps": args.prediction_steps, "online": "true",
-               "max_cycles": args.cycles, "exit_when_done": "true", "wait_for_subscribers_s": 10.0}
-    nodes = {
-        "recorder": f"lgrhp-recorder {ros_args({'output_dir': bag_dir.resolve(), 'bag_name': name})}",
-        "terrain": f"lgrhp-terrain {ros_args(terrain)}",
-        "planner": f"lgrhp-planner {ros_args(planner)}",
-    }
     if args.method == "lgrhp":
         from lgrhp_oracle.train import CHECKPOINT_DIR
 
@@ -33,15 +57,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not (CHECKPOINT_DIR / f"oracle_{family}.pt").exists():
             print(f"lgrhp run: no oracle checkpoint {CHECKPOINT_DIR / f'oracle_{family}.pt'} (./lgrhp train)", file=sys.stderr)
             return 2
-        nodes["oracle"] = "lgrhp-oracle"
-    print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; logs in {run_dir / 'logs'}", flush=True)
+    try:
+        nodes, cycles = graph_nodes(args, name, bag_dir)
+    except (TerrainError, ValueError, OSError) as exc:
+        print(f"lgrhp run: {exc}", file=sys.stderr)
+        return 2
+    print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; {cycles} cycles; logs in {run_dir / 'logs'}", flush=True)
     result = launch(nodes, run_dir, duration_s=args.duration)
     bag = bag_dir / name
     print()
     if bag.exists():
-        print(bag_info(bag).format())
-        print()
-        print(report_summary(cycle_reports(bag)))
+        try:
+            print(bag_info(bag).format())
+            print()
+            print(report_summary(cycle_reports(bag)))
+            print(format_tracking(tracking_summary(bag)))
+        except BagError as exc:
+            print(f"lgrhp run: the bag cannot be read: {exc}", file=sys.stderr)
     print(f"\nrun {'succeeded' if result.returncode == 0 else 'FAILED (exit %d)' % result.returncode}; bag: {bag}")
     return result.returncode
 
@@ -69,6 +101,13 @@ def cmd_bag(args: argparse.Namespace) -> int:
             return 0
         if args.bag_command == "play":
             return _bag_play(args)
+        if args.bag_command == "report":
+            from lgrhp_bags.analysis import bag_report
+
+            out = Path(args.out) if args.out else Path(args.bag).with_name(Path(args.bag).name + "_report")
+            print(bag_report(args.bag, out))
+            print(f"\nwrote {out}/(report.md, com_tracking.png, steps_and_cycles.png)")
+            return 0
     except BagError as exc:
         print(f"lgrhp bag: {exc}", file=sys.stderr)
         return 2
@@ -137,10 +176,12 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--terrain", help="terrain JSON file (default: a generated one)")
     run.add_argument("--family", default="CS1", choices=["flat", "CS1", "CS2"], help="generated terrain family")
     run.add_argument("--seed", type=int, default=0, help="generated terrain seed")
-    run.add_argument("--method", default="baseline", choices=["baseline", "lgrhp"], help="planner method")
+    run.add_argument("--method", default="lgrhp", choices=["baseline", "lgrhp"], help="planner method")
     run.add_argument("--prediction-steps", type=int, default=1, help="baseline prediction horizon [steps]")
-    run.add_argument("--cycles", type=int, default=6, help="cycles to plan (0 = every step of the terrain)")
-    run.add_argument("--duration", type=float, default=None, help="[s] stop the graph after this long (default: when the planner is done)")
+    run.add_argument("--cycles", type=int, default=10, help="steps to plan and walk (0 = every step of the terrain)")
+    run.add_argument("--sim-mode", default="synchronized", choices=["synchronized", "realtime"], help="simulator mode")
+    run.add_argument("--no-sim", action="store_true", help="plan only (no simulator or controller)")
+    run.add_argument("--duration", type=float, default=None, help="[s] stop the graph after this long (default: when the walk is done)")
     run.add_argument("--name", help="run (and bag) name; default run_<UTC time>")
     run.add_argument("--output-dir", help="where bags go (default bags/runs/)")
     run.add_argument("--run-dir", help="where logs go (default build/runs/NAME)")
@@ -156,6 +197,9 @@ def main(argv: list[str] | None = None) -> int:
     bag_sub = bag.add_subparsers(dest="bag_command", required=True)
     info = bag_sub.add_parser("info", help="topics, types, counts, duration; says if truncated")
     info.add_argument("bag", help="bag folder or .mcap file")
+    report = bag_sub.add_parser("report", help="paper-style tables and plots of a recorded run")
+    report.add_argument("bag", help="bag folder or .mcap file")
+    report.add_argument("--out", help="output folder (default: <bag>_report next to the bag)")
     play = bag_sub.add_parser("play", help="republish with the original timing")
     play.add_argument("bag", help="bag folder or .mcap file")
     play.add_argument("--rate", type=float, default=1.0, help="time factor (2 = twice as fast)")
