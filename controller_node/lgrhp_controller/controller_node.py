@@ -61,7 +61,7 @@ def make_controller():
             cfg = self.wbc.cfg
             self.schedule = PlanSchedule(self.wbc.weight_n, self.wbc.talos.foot.sole_to_box_bottom_m,
                                          float(cfg["force_ramp_s"]), float(cfg["swing_clearance_m"]), settle_s,
-                                         synchronized=self.mode == "synchronized")
+                                         float(cfg["landing_depth_m"]), synchronized=self.mode == "synchronized")
             self.names = self.wbc.joint_names
             self.index = None  # JointState order -> Pinocchio order
             self.kp = np.full(self.wbc.na, float(cfg["joint_pd"]["kp"]))

@@ -5,7 +5,8 @@ simulated time it starts (``start_time_s``). The centroidal references are inter
 the knots: CoM position and velocity with cubic Hermite pieces, the CoM acceleration and the
 rate of angular momentum from the plan's piecewise-constant forces (the TO's forward Euler
 dynamics), the angular momentum linearly. The swing foot follows a min-jerk path from its
-lift-off pose to the planned landing with a vertical bump of ``swing_clearance_m``.
+lift-off pose to the planned landing, rising first and coming down from above
+(:class:`SwingTrajectory`).
 
 All positions and vectors are in the world frame.
 """
@@ -62,8 +63,24 @@ def foot_rotation_from_corners(corners_w: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
+def _warped_min_jerk(s: float, begin: float, end: float) -> tuple[float, float, float]:
+    """Min-jerk blend run between phases ``begin`` and ``end`` of s in [0, 1] (0 before,
+    1 after), with its first and second derivatives with respect to s."""
+    span = end - begin
+    b, db, ddb = min_jerk((s - begin) / span)
+    if s <= begin or s >= end:
+        return b, 0.0, 0.0
+    return b, db / span, ddb / span**2
+
+
 class SwingTrajectory:
-    """Sole pose from (p0, R0) at t0 to (p1, R1) at t1, clearing the higher end by ``clearance_m``."""
+    """Sole pose from (p0, R0) at t0 to (p1, R1) at t1 over ``apex_z`` = the higher end +
+    ``clearance_m``: the foot first rises (to the apex by 35% of the swing), moves across and
+    turns between 15% and 85%, and comes down onto the landing from above, so that it clears
+    the edges of tilted patches near both ends instead of cutting through them."""
+
+    RISE = 0.35          # fraction of the swing to reach (and to leave) the apex height
+    ACROSS = (0.15, 0.85)  # fraction of the swing in which the foot moves horizontally and turns
 
     def __init__(self, p0, rot0, p1, rot1, t0: float, t1: float, clearance_m: float) -> None:
         import pinocchio as pin
@@ -80,21 +97,23 @@ class SwingTrajectory:
 
         T = self.duration
         s = min(max((t - self.t0) / T, 0.0), 1.0)
-        b, db, ddb = min_jerk(s)
-        db, ddb = db / T, ddb / T**2
-        pos = self.p0 + b * (self.p1 - self.p0)
-        vel = db * (self.p1 - self.p0)
-        acc = ddb * (self.p1 - self.p0)
-        # vertical bump h(s) = 16 s^2 (1 - s)^2, peak at s = 0.5, zero slope at both ends
-        z_lin = self.p0[2] + b * (self.p1[2] - self.p0[2])
-        bump = self.apex_z - 0.5 * (self.p0[2] + self.p1[2])
-        h, dh, ddh = 16 * s**2 * (1 - s) ** 2, 32 * s * (1 - s) * (1 - 2 * s), 32 * (1 - 6 * s + 6 * s**2)
-        pos[2] = z_lin + bump * h
-        vel[2] += bump * dh / T
-        acc[2] += bump * ddh / T**2
+        b, db, ddb = _warped_min_jerk(s, *self.ACROSS)
+        delta = self.p1 - self.p0
+        pos = self.p0 + b * delta
+        vel = db / T * delta
+        acc = ddb / T**2 * delta
+        if s <= 0.5:  # rise from the lift-off height
+            r, dr, ddr = _warped_min_jerk(s, 0.0, self.RISE)
+            base, height = self.p0[2], self.apex_z - self.p0[2]
+        else:  # come down to the landing height (time reversed)
+            r, dr, ddr = _warped_min_jerk(1.0 - s, 0.0, self.RISE)
+            base, height, dr = self.p1[2], self.apex_z - self.p1[2], -dr
+        pos[2] = base + height * r
+        vel[2] = height * dr / T
+        acc[2] = height * ddr / T**2
         rot = self.rot0 @ pin.exp3(b * self.omega_local)
         omega_w = self.rot0 @ self.omega_local  # constant axis: world angular velocity along it
-        return pos, rot, np.r_[vel, db * omega_w], np.r_[acc, ddb * omega_w]
+        return pos, rot, np.r_[vel, db / T * omega_w], np.r_[acc, ddb / T**2 * omega_w]
 
 
 class PlanReference:
@@ -106,7 +125,7 @@ class PlanReference:
     """
 
     def __init__(self, plan: Plan, cycle: int, start_time_s: float, lift_off_sole_w: dict, sole_height_m: float,
-                 weight_n: float, ramp_s: float, clearance_m: float) -> None:
+                 weight_n: float, ramp_s: float, clearance_m: float, landing_depth_m: float = 0.0) -> None:
         self.plan, self.cycle, self.t0 = plan, cycle, float(start_time_s)
         self.mass = plan.mass_kg
         self.gravity = np.array([0.0, 0.0, -9.81])
@@ -123,7 +142,10 @@ class PlanReference:
         self.landing = (land_pos, land_rot)
         p0, r0 = lift_off_sole_w[self.swing_foot]
         t_lift, t_land = self.t0 + self.durations[0], self.t0 + self.durations[0] + self.durations[1]
-        self.swing = SwingTrajectory(p0, r0, land_pos, land_rot, t_lift, t_land, clearance_m)
+        # the swing aims landing_depth_m into the surface: a foot that ends a hair early or high
+        # still touches down by the schedule's end instead of hovering while it is given weight
+        self.swing = SwingTrajectory(p0, r0, land_pos - landing_depth_m * land_rot[:, 2], land_rot, t_lift, t_land,
+                                     clearance_m)
 
     @property
     def end_time_s(self) -> float:

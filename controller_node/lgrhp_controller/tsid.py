@@ -105,15 +105,19 @@ class WholeBodyController:
 
     # -- the QP ---------------------------------------------------------------------------
     def _solver(self, stance: tuple, n: int, n_eq: int, n_in: int):
+        if stance not in self._qps:
+            self._qps[stance] = [self._new_qp(n, n_eq, n_in), False]
+        return self._qps[stance]
+
+    @staticmethod
+    def _new_qp(n: int, n_eq: int, n_in: int):
         import proxsuite
 
-        if stance not in self._qps:
-            qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
-            qp.settings.eps_abs = 1e-6
-            qp.settings.verbose = False
-            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._qps[stance] = [qp, False]
-        return self._qps[stance]
+        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
+        qp.settings.eps_abs = 1e-6
+        qp.settings.verbose = False
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
 
     def _solve(self, key: tuple, h, g, eq_a, eq_b, c_in, l_in, u_in):
         """(x or None, status) of one QP, warm-started from this contact mode's last solution."""
@@ -126,6 +130,13 @@ class WholeBodyController:
             qp.update(h, g, eq_a, eq_b, c_in, l_in, u_in)
         qp.solve()
         status = str(qp.results.info.status).split(".")[-1]
+        if "SOLVED" not in status or not np.all(np.isfinite(qp.results.x)):
+            # the warm-started update can end in a false infeasibility report on problems a
+            # fresh solve handles (seen at contact switches): start this mode's solver over
+            qp = self._qps[key][0] = self._new_qp(h.shape[0], eq_a.shape[0], c_in.shape[0])
+            qp.init(h, g, eq_a, eq_b, c_in, l_in, u_in)
+            qp.solve()
+            status = str(qp.results.info.status).split(".")[-1]
         x = qp.results.x
         if "SOLVED" not in status or not np.all(np.isfinite(x)):
             return None, status

@@ -37,7 +37,7 @@ def _fd(f, t, h=1e-5):
 def test_swing_trajectory_derivatives_and_ends():
     rot1 = pin.rpy.rpyToMatrix(0.1, -0.15, 0.05)
     traj = SwingTrajectory([0, 0.1, 0.0], np.eye(3), [0.5, 0.12, 0.08], rot1, 1.0, 2.0, clearance_m=0.06)
-    for t in np.linspace(1.05, 1.95, 7):
+    for t in np.linspace(1.03, 1.97, 9):  # not on the phase boundaries, where the jerk jumps
         pos, rot, vel, acc = traj.at(t)
         np.testing.assert_allclose(vel[:3], _fd(lambda s: traj.at(s)[0], t), atol=1e-6)
         np.testing.assert_allclose(acc[:3], _fd(lambda s: traj.at(s)[2][:3], t), atol=1e-4)

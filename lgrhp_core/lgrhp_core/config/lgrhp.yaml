@@ -35,7 +35,8 @@ planner:
   # swing foot (sole centre) relative to a LEFT stance foot, in the stance surface frame [m];
   # mirrored in y for a right stance foot
   step_reach_m: {x: [-0.5, 0.7], y: [-0.45, -0.13], z: [-0.3, 0.3]}
-  foot_edge_margin_m: 0.0              # how far the foot corners stay inside patch edges
+  foot_edge_margin_m: 0.03             # how far the foot corners stay inside patch edges: clear of a
+                                       # neighbouring patch's wall (closed loop; the data set was made with 0)
   local_objective_weight: 1.0e4
   goal_weight: 1.0
   lgrhp_eps: {CS1: 0.6, CS2: 0.15, flat: 0.6, custom: 0.6}
@@ -85,3 +86,4 @@ controller:
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
   min_normal_force_n: 0.0
   swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing
+  landing_depth_m: 0.01                # the swing aims this far into the landing surface (sure touch-down)

@@ -133,6 +133,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from lgrhp_planner.bench import main as bench_main
 
         return bench_main(args.bench_args)
+    if args.what == "closed-loop":
+        from lgrhp_controller.bench import main as closed_loop_main
+
+        return closed_loop_main(args.bench_args)
     return 2
 
 
@@ -209,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     bag.set_defaults(func=cmd_bag)
 
     bench = sub.add_parser("bench", help="benchmarks (print tables, write results under <package>/benchmarks/)", add_help=False)
-    bench.add_argument("what", choices=["planner"], help="which benchmark; its own options follow (--help)")
+    bench.add_argument("what", choices=["planner", "closed-loop"], help="which benchmark; its own options follow (--help)")
     bench.set_defaults(func=cmd_bench, bench_args=[])
 
     datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)", add_help=False)
