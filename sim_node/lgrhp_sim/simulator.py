@@ -134,8 +134,8 @@ class TalosSim:
         d.qvel[fv:fv + 3] = rot @ v[0:3]      # base frame -> world frame
         d.qvel[fv + 3:fv + 6] = v[3:6]        # body frame in both
         d.qvel[self._jv] = v[6:]
-        self._start_height_m = float(q[2])
         mj.mj_forward(self.model, d)
+        self._start_height_m = float(q[2]) - self._higher_sole_z()  # base height above the soles
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q (nq,), v (nv,)) in Pinocchio's conventions (see the module doc)."""
@@ -243,16 +243,21 @@ class TalosSim:
                     w[3:] += sign * (np.cross(arm, f_w) + t_w)
         return out
 
+    def _higher_sole_z(self) -> float:
+        return float(max(self.data.site_xpos[s][2] for s in self._site.values()))
+
     def sole_placements(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         """{LEFT, RIGHT: (position (3,), rotation (3, 3))} of the sole sites in the world."""
         d = self.data
         return {foot: (d.site_xpos[s].copy(), d.site_xmat[s].reshape(3, 3).copy()) for foot, s in self._site.items()}
 
     def fallen(self) -> bool:
-        """Whether the base dropped more than ``sim.fall_base_drop_m`` below its start height or
-        its z axis tilted more than ``sim.fall_tilt_deg`` from the vertical."""
+        """Whether the base came more than ``sim.fall_base_drop_m`` closer to the soles than at the
+        start (measured from the higher sole: plans lower the CoM by up to ~0.25 m and walk up
+        and down slopes, so the world height alone says little) or its z axis tilted more than
+        ``sim.fall_tilt_deg`` from the vertical."""
         d, fq = self.data, self._fq
-        if d.qpos[fq + 2] < self._start_height_m - self._fall_drop_m:
+        if d.qpos[fq + 2] - self._higher_sole_z() < self._start_height_m - self._fall_drop_m:
             return True
         w, x, y, z = d.qpos[fq + 3:fq + 7]
         # z-z entry of the rotation matrix of a unit quaternion: cos(tilt)

@@ -147,10 +147,14 @@ def test_fallen(flat_sim):
     q = initial_configuration(sim.terrain)
     sim.reset(q)
     assert not sim.fallen()
-    dropped = q.copy()
-    dropped[2] -= 0.31
+    import mujoco
+
     sim.reset(q)
-    sim.data.qpos[2] = dropped[2]
+    sim.data.qpos[2] -= 0.25  # the whole robot 0.25 m lower (down a slope): not a fall
+    mujoco.mj_forward(sim.model, sim.data)
+    assert not sim.fallen()
+    sim.reset(q)
+    sim.data.qpos[2] -= 0.41  # the base sinks towards the soles (their kinematics not updated: they stay)
     assert sim.fallen()
     tilted = q.copy()
     tilted[3:7] = [np.sin(np.radians(23)), 0.0, 0.0, np.cos(np.radians(23))]   # 46 deg about x

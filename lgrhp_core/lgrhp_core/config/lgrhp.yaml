@@ -67,7 +67,7 @@ sim:
   # MuJoCo's elliptic cone is round; 0.5 contains the planner's pyramid with a small margin.
   friction_coefficient: 0.5
   terrain_thickness_m: 0.1            # each surface is a solid reaching this far below its polygon
-  fall_base_drop_m: 0.3               # fallen: base this far below its start height, or
+  fall_base_drop_m: 0.4               # fallen: base this much closer to the higher sole than at the start, or
   fall_tilt_deg: 45.0                 #   the base's z axis this far from vertical
 
 controller:
