@@ -2,7 +2,8 @@
 
 Subscribes ``/lgrhp/joint_states`` and ``/lgrhp/base_state`` (the simulator's state, paired
 by stamp), ``/lgrhp/plan`` (centroidal plans, queued by cycle) and ``/lgrhp/cycle_report``
-(a FAILED cycle means no more plans). For every state it publishes ``/lgrhp/joint_command``
+(a FAILED cycle means no more plans) and the latched ``/lgrhp/terrain`` (swings clear the
+ground under their path). For every state it publishes ``/lgrhp/joint_command``
 stamped with the state's time (torques + the joint PD of the config), and every
 ``tracking_error_period_s`` a ``/lgrhp/tracking_error``. A plan with NaN or mismatched sizes
 is logged and ignored (the plans already queued are kept).
@@ -25,6 +26,7 @@ TOPIC_PLAN = "/lgrhp/plan"
 TOPIC_REPORT = "/lgrhp/cycle_report"
 TOPIC_COMMAND = "/lgrhp/joint_command"
 TOPIC_TRACKING = "/lgrhp/tracking_error"
+TOPIC_TERRAIN = "/lgrhp/terrain"
 
 
 def stamp_s(stamp) -> float:
@@ -34,14 +36,15 @@ def stamp_s(stamp) -> float:
 def make_controller():
     from rclpy.node import Node
     from rclpy.event_handler import PublisherEventCallbacks
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from lgrhp_core import LEFT, RIGHT
     from lgrhp_core import ros_conversions as conv
     from lgrhp_core.cycle import FAILED
     from lgrhp_controller.tracking import PlanSchedule
     from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
-    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, TrackingError
+    from lgrhp_core.terrain import TerrainError
+    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, Terrain as TerrainMsg, TrackingError
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import JointState
 
@@ -59,9 +62,11 @@ def make_controller():
             self.tracking_period_s = float(self.declare_parameter("tracking_error_period_s", 0.01).value)
             self.wbc = WholeBodyController()
             cfg = self.wbc.cfg
+            foot = self.wbc.talos.foot
             self.schedule = PlanSchedule(self.wbc.weight_n, self.wbc.talos.foot.sole_to_box_bottom_m,
                                          float(cfg["force_ramp_s"]), float(cfg["swing_clearance_m"]), settle_s,
-                                         float(cfg["landing_depth_m"]), synchronized=self.mode == "synchronized")
+                                         float(cfg["landing_depth_m"]), synchronized=self.mode == "synchronized",
+                                         foot_half_size_m=(foot.length_m / 2, foot.width_m / 2))
             self.names = self.wbc.joint_names
             self.index = None  # JointState order -> Pinocchio order
             self.kp = np.full(self.wbc.na, float(cfg["joint_pd"]["kp"]))
@@ -84,6 +89,8 @@ def make_controller():
             self.create_subscription(Odometry, TOPIC_BASE_STATE, self.on_base, qos)
             self.create_subscription(CentroidalPlan, TOPIC_PLAN, self.on_plan, 10)
             self.create_subscription(CycleReport, TOPIC_REPORT, self.on_report, 10)
+            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            self.create_subscription(TerrainMsg, TOPIC_TERRAIN, self.on_terrain, latched)
             self.cmd = JointCommand()
             self.cmd.name = list(self.names)
             self.cmd.kp = self.kp.tolist()
@@ -95,6 +102,12 @@ def make_controller():
             self._tracking_msg = TrackingError
 
         # -- plans -------------------------------------------------------------------------
+        def on_terrain(self, msg) -> None:
+            try:
+                self.schedule.terrain = self._conv.terrain_from_msg(msg)
+            except TerrainError as exc:
+                self.get_logger().error(f"invalid terrain '{msg.name}': {exc}; swings clear only their footholds")
+
         def on_plan(self, msg) -> None:
             try:
                 plan = self._conv.plan_from_msg(msg)

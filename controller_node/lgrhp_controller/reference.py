@@ -82,14 +82,15 @@ class SwingTrajectory:
     RISE = 0.35          # fraction of the swing to reach (and to leave) the apex height
     ACROSS = (0.15, 0.85)  # fraction of the swing in which the foot moves horizontally and turns
 
-    def __init__(self, p0, rot0, p1, rot1, t0: float, t1: float, clearance_m: float) -> None:
+    def __init__(self, p0, rot0, p1, rot1, t0: float, t1: float, clearance_m: float,
+                 ground_under_path_m: float = -np.inf) -> None:
         import pinocchio as pin
 
         self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
         self.rot0 = np.asarray(rot0, float)
         self.omega_local = pin.log3(self.rot0.T @ np.asarray(rot1, float))  # rotation vector R0 -> R1
         self.t0, self.duration = t0, max(t1 - t0, 1e-3)
-        self.apex_z = max(self.p0[2], self.p1[2]) + clearance_m
+        self.apex_z = max(self.p0[2], self.p1[2], ground_under_path_m) + clearance_m
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(pos (3,), rot (3, 3), linear+angular velocity (6,), acceleration (6,)) at time t."""
@@ -116,16 +117,28 @@ class SwingTrajectory:
         return pos, rot, np.r_[vel, db / T * omega_w], np.r_[acc, ddb / T**2 * omega_w]
 
 
+def footprint_path(p0: np.ndarray, p1: np.ndarray, half_size_m: tuple[float, float], samples: int = 21) -> np.ndarray:
+    """(M, 2) points covering the sole's rectangle (axis-aligned, a little enlarged) along the
+    straight xy path from p0 to p1: where the swinging foot must clear the ground."""
+    hx, hy = half_size_m[0] + 0.02, half_size_m[1] + 0.02
+    offsets = np.array([[dx, dy] for dx in (-hx, 0.0, hx) for dy in (-hy, 0.0, hy)])
+    centres = np.asarray(p0, float)[:2] + np.linspace(0, 1, samples)[:, None] * (np.asarray(p1, float)[:2] - np.asarray(p0, float)[:2])
+    return (centres[:, None, :] + offsets[None]).reshape(-1, 2)
+
+
 class PlanReference:
     """References of a plan's executed step, started at ``start_time_s`` of simulated time.
 
     ``lift_off_sole_w``: {foot: (pos (3,), rot (3, 3))} the measured sole poses at the start
-    (the swing starts from where the foot really is). Sole targets are the plan's foot
+    (the swing starts from where the foot really is). With the ``terrain``, the swing's apex
+    clears the highest surface under the foot's path (a ridge between two patches can be higher
+    than both footholds), not only the higher foothold. Sole targets are the plan's foot
     positions (the sole centre on the surface) raised by the sole height ``sole_height_m``.
     """
 
     def __init__(self, plan: Plan, cycle: int, start_time_s: float, lift_off_sole_w: dict, sole_height_m: float,
-                 weight_n: float, ramp_s: float, clearance_m: float, landing_depth_m: float = 0.0) -> None:
+                 weight_n: float, ramp_s: float, clearance_m: float, landing_depth_m: float = 0.0,
+                 terrain=None, foot_half_size_m: tuple[float, float] = (0.105, 0.065)) -> None:
         self.plan, self.cycle, self.t0 = plan, cycle, float(start_time_s)
         self.mass = plan.mass_kg
         self.gravity = np.array([0.0, 0.0, -9.81])
@@ -144,8 +157,9 @@ class PlanReference:
         t_lift, t_land = self.t0 + self.durations[0], self.t0 + self.durations[0] + self.durations[1]
         # the swing aims landing_depth_m into the surface: a foot that ends a hair early or high
         # still touches down by the schedule's end instead of hovering while it is given weight
+        ground = terrain.max_height_m(footprint_path(p0, land_pos, foot_half_size_m)) if terrain is not None else -np.inf
         self.swing = SwingTrajectory(p0, r0, land_pos - landing_depth_m * land_rot[:, 2], land_rot, t_lift, t_land,
-                                     clearance_m)
+                                     clearance_m, ground + sole_height_m)
 
     @property
     def end_time_s(self) -> float:

@@ -37,6 +37,8 @@ class PlanSchedule:
     swing_clearance_m: float
     settle_s: float = 0.5
     landing_depth_m: float = 0.0
+    terrain: object = None  # lgrhp_core.terrain.Terrain, for the swing's clearance
+    foot_half_size_m: tuple[float, float] = (0.105, 0.065)
     synchronized: bool = True
     plans: dict[int, Plan] = field(default_factory=dict)
     current: PlanReference | None = None
@@ -64,7 +66,7 @@ class PlanSchedule:
                 start = self.steps[-1].end_time_s if self.steps and self._standing is None else t
                 self.current = PlanReference(plan, self.next_cycle, start, sole_poses, self.sole_height_m,
                                              self.weight_n, self.force_ramp_s, self.swing_clearance_m,
-                                             self.landing_depth_m)
+                                             self.landing_depth_m, self.terrain, self.foot_half_size_m)
                 self._standing = None
                 self.next_cycle += 1
             elif self.synchronized and not self.no_more_plans and self.steps:

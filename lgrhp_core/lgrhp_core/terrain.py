@@ -237,6 +237,21 @@ class Terrain:
     def surface(self, surface_id: int) -> ContactSurface:
         return self.surfaces[surface_id]
 
+    def max_height_m(self, xy: np.ndarray) -> float:
+        """The highest surface above any of the points ``xy`` (N, 2) [m], world frame; -inf where
+        no surface covers a point. Surfaces are convex polygons seen from above (counter-clockwise)."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        best = np.full(len(xy), -np.inf)
+        for surf in self.surfaces:
+            v = surf.vertices_w[:, :2]
+            edges = np.roll(v, -1, axis=0) - v
+            rel = xy[:, None, :] - v[None, :, :]  # (N, 4, 2)
+            inside = np.all(edges[None, :, 0] * rel[..., 1] - edges[None, :, 1] * rel[..., 0] >= -1e-12, axis=1)
+            n = surf.normal_w
+            z = (surf.offset_m - xy @ n[:2]) / n[2]
+            best = np.where(inside, np.maximum(best, z), best)
+        return float(best.max())
+
     def step_surface(self, step: int) -> tuple[int, ContactSurface]:
         """(foot, surface) of step ``step`` (1-based: step 1 is the first step taken)."""
         foot, sid = self.sequence[step + 1]

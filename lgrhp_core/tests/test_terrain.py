@@ -127,3 +127,15 @@ def test_coords_round_trip():
 
 def test_terrain_error_is_value_error():
     assert issubclass(TerrainError, ValueError)
+def test_max_height_over_points():
+    from lgrhp_core.terrain_gen import generate_terrain
+
+    terrain = generate_terrain("CS1", 2)
+    surf = terrain.surface(5)
+    c = surf.centre_w
+    assert terrain.max_height_m(c[None, :2]) == pytest.approx(c[2], abs=1e-9)
+    # several points: the highest wins; a point off every patch counts as -inf
+    inner = 0.7 * (surf.vertices_w - c) + c
+    assert terrain.max_height_m(inner[:, :2]) == pytest.approx(inner[:, 2].max(), abs=1e-9)
+    assert terrain.max_height_m(np.array([[-5.0, 0.3]])) == -np.inf
+    assert generate_terrain("flat", 0).max_height_m(np.array([[0.1, 0.2], [1.0, -0.4]])) == pytest.approx(0.0, abs=1e-12)
