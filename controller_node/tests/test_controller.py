@@ -161,3 +161,20 @@ def test_schedule_waits_in_synchronized_mode_and_stands_in_realtime(flat_plan, w
     sched.no_more_plans = True
     sched.reference(sched.current.end_time_s + 0.01, soles, com)
     assert sched.done
+
+
+def test_swing_clears_the_ground_under_its_path(flat_plan, wbc):
+    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_controller.reference import footprint_path
+
+    terrain = generate_terrain("CS1", 3)
+    soles = wbc.sole_poses(wbc.talos.q_reference)
+    ref = PlanReference(flat_plan, 0, 0.0, soles, 0.003, wbc.weight_n, 0.05, 0.06, terrain=terrain)
+    swing = ref.swing
+    ground = terrain.max_height_m(footprint_path(swing.p0, swing.p1, (0.105, 0.065)))
+    assert swing.apex_z == pytest.approx(max(swing.p0[2], swing.p1[2], ground + 0.003) + 0.06)
+    mid = swing.t0 + 0.5 * swing.duration
+    assert swing.at(mid)[0][2] == pytest.approx(swing.apex_z)
+    # the whole middle of the swing stays at the apex height: the foot is up before it moves across
+    for frac in (0.35, 0.5, 0.65):
+        assert swing.at(swing.t0 + frac * swing.duration)[0][2] == pytest.approx(swing.apex_z)
