@@ -39,6 +39,7 @@ def make_planner():
     from lgrhp_planner.to.formulation import baseline, lgrhp
 
     class Planner(Node):
+        RESEND_PERIOD_S = 0.5
         def __init__(self) -> None:
             super().__init__("planner")
             self.method = self.declare_parameter("method", "lgrhp").value
@@ -85,8 +86,15 @@ def make_planner():
             t0 = time.perf_counter()
             self.objectives.pop(start.cycle, None)
             self.pub_start.publish(conv.cycle_start_to_msg(start, self._stamp()))
+            last_sent = t0
             while start.cycle not in self.objectives:
-                if time.perf_counter() - t0 > self.oracle_timeout_s:
+                now = time.perf_counter()
+                if now - last_sent > self.RESEND_PERIOD_S:
+                    # an oracle that joined after the announcement (discovery is not instant, and
+                    # cycle starts are not latched) gets it again; the wait still counts
+                    self.pub_start.publish(conv.cycle_start_to_msg(start, self._stamp()))
+                    last_sent = now
+                if now - t0 > self.oracle_timeout_s:
                     self.get_logger().error(f"cycle {start.cycle}: no local objective within {self.oracle_timeout_s} s")
                     return None, time.perf_counter() - t0
                 rclpy.spin_once(self, timeout_sec=0.002)
@@ -109,8 +117,14 @@ def make_planner():
             plan and report topics, so that no cycle goes unrecorded."""
             end = time.monotonic() + self.wait_for_subscribers_s
             pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == "lgrhp" else [])
-            while time.monotonic() < end and not all(p.get_subscription_count() > 0 for p in pubs):
+            while time.monotonic() < end and not (all(p.get_subscription_count() > 0 for p in pubs) and self._oracle_listens()):
                 rclpy.spin_once(self, timeout_sec=0.05)
+
+        def _oracle_listens(self) -> bool:
+            """LG-RHP: a node other than the recorder listens to the cycle starts (the oracle)."""
+            if self.method != "lgrhp":
+                return True
+            return any(info.node_name != "recorder" for info in self.get_subscriptions_info_by_topic(TOPIC_CYCLE_START))
 
         def step(self) -> bool:
             """Run an episode if a terrain is pending; returns False once the node should exit."""
