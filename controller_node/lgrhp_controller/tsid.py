@@ -75,6 +75,12 @@ class WholeBodyController:
         self._pin = pin
         self._qps: dict = {}
         self._lower = np.tril_indices(self.nv, -1)
+        # bounds of one foot's 21 force rows: 4 pyramid facets and the unilateral force per
+        # corner, then the foot's total normal force (its upper bound is set per tick)
+        self._corner_lower = np.full(21, -1e20)
+        self._corner_lower[4:20:5] = float(self.cfg["min_normal_force_n"])
+        self._corner_upper = np.zeros(21)
+        self._corner_upper[4:20:5] = 1e20
         # the legs move freely to place the CoM; torso, arms and head stay near the posture
         # (left free, the QP swings the weak arm joints into their torque limits for momentum)
         legs = np.array([name.startswith("leg_") for name in self.joint_names])
@@ -186,10 +192,10 @@ class WholeBodyController:
         # posture and regularisation: diagonal terms
         kp_p = self.kp["posture_kp"]
         q_err = pin.difference(self.model, q, self.q_posture)[6:]
-        idx = np.arange(6, nv)
-        h[idx, idx] += self.posture_weights
+        diag = h.reshape(-1)[:: n + 1]  # a view of h's diagonal
+        diag[6:nv] += self.posture_weights
         g[6:nv] -= self.posture_weights * (kp_p * q_err - 2 * np.sqrt(kp_p) * v[6:])
-        h[np.arange(nv), np.arange(nv)] += w["acceleration_regularisation"]
+        diag[:nv] += w["acceleration_regularisation"]
 
         eq_a = np.zeros((6 + 6 * len(stance), n))
         eq_b = np.zeros(6 + 6 * len(stance))
@@ -227,16 +233,11 @@ class WholeBodyController:
             cols = slice(nv + 12 * i, nv + 12 * i + 12)
             for c in range(4):  # block diagonal, one 5 x 3 block per corner
                 c_in[21 * i + 5 * c:21 * i + 5 * c + 5, nv + 12 * i + 3 * c:nv + 12 * i + 3 * c + 3] = block
-            c_in[21 * i + 20, cols] = np.tile(normal, 4)
-            lo = np.full(21, -1e20)
-            lo[4:20:5] = float(self.cfg["min_normal_force_n"])
-            hi = np.zeros(21)
-            hi[4:20:5] = 1e20
-            hi[20] = max(fr.max_normal_force_n, 0.0)  # the total normal force: the force ramp
-            l_in[rows], u_in[rows] = lo, hi
+            c_in[21 * i + 20, cols] = np.concatenate((normal, normal, normal, normal))
+            l_in[rows], u_in[rows] = self._corner_lower, self._corner_upper
+            u_in[21 * i + 20] = max(fr.max_normal_force_n, 0.0)  # the total normal force: the force ramp
             # forces toward the plan's
-            fi = np.arange(nv + 12 * i, nv + 12 * i + 12)
-            h[fi, fi] += w["force_reference"]
+            diag[nv + 12 * i:nv + 12 * i + 12] += w["force_reference"]
             g[cols] -= w["force_reference"] * fr.corner_forces_w.reshape(12)
 
         # dynamics M dv + h = S^T tau + Jc^T f: floating-base rows equal, joint rows give tau
