@@ -35,6 +35,7 @@ def stamp_s(stamp) -> float:
 
 def make_controller():
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
     from rclpy.event_handler import PublisherEventCallbacks
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -51,7 +52,8 @@ def make_controller():
     class Controller(Node):
         def __init__(self) -> None:
             # no parameter services: their waitables are polled on every 500 Hz state message
-            super().__init__("controller", start_parameter_services=False)
+            super().__init__("controller", start_parameter_services=False, parameter_overrides=[
+                Parameter("start_type_description_service", value=False)])
             self.mode = self.declare_parameter("mode", "synchronized").value
             if self.mode not in ("synchronized", "realtime"):
                 self.get_logger().error(f"unknown mode {self.mode!r} (expected 'synchronized' or 'realtime')")

@@ -3,7 +3,8 @@
 Terrain: the ``terrain_file`` parameter if set, else the first message of the latched
 ``/lgrhp/terrain`` topic.
 
-Publishes every control period, stamped with the simulated time t:
+Publishes, stamped with the simulated time t, every control period (clock and foot wrenches
+every ``auxiliary_period_s``):
 
 - ``/clock`` (rosgraph_msgs/Clock): t;
 - ``/lgrhp/joint_states`` (sensor_msgs/JointState): joint names in Pinocchio's order, position
@@ -32,7 +33,9 @@ Parameters:
 - ``control_period_s`` (0.002): the state is published, and commands are taken, every period
   (a whole number of ``sim.timestep_s`` steps).
 - ``duration_s`` (0 = forever): the node exits (code 0) after this much simulated time.
-- ``terrain_file`` (''), ``rtf_log_period_s`` (5.0), ``republish_period_s`` (0.5).
+- ``terrain_file`` (''), ``rtf_log_period_s`` (5.0), ``republish_period_s`` (0.5),
+  ``auxiliary_period_s`` (0.01: ``/clock`` and the foot wrenches are published at this period,
+  joint and base states every control period).
 """
 from __future__ import annotations
 
@@ -130,6 +133,8 @@ def make_sim_node():
             self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
             terrain_file = self.declare_parameter("terrain_file", "").value
             self.rtf_log_period_s = float(self.declare_parameter("rtf_log_period_s", 5.0).value)
+            self.auxiliary_period_s = float(self.declare_parameter("auxiliary_period_s", 0.01).value)
+            self.next_auxiliary_s = -1.0
             republish_period_s = float(self.declare_parameter("republish_period_s", 0.5).value)
             if self.mode not in MODES:
                 self.get_logger().error(f"unknown mode {self.mode!r}; expected one of {', '.join(MODES)}")
@@ -217,8 +222,6 @@ def make_sim_node():
             if stamp.nanosec >= 1_000_000_000:
                 stamp = self._time_msg(sec=sec + 1, nanosec=stamp.nanosec - 1_000_000_000)
             q, v = sim.state()
-            msgs["clock"].clock = stamp
-            self.pub_clock.publish(msgs["clock"])
             js = msgs["joints"]
             js.header.stamp = stamp
             # array('d') is taken as is by the message setters (no per-element checks)
@@ -235,6 +238,13 @@ def make_sim_node():
             lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
             ang.x, ang.y, ang.z = float(v[3]), float(v[4]), float(v[5])
             self.pub_base.publish(base)
+            # the controller waits for joints and base only; clock and wrenches follow, at
+            # auxiliary_period_s (every control period would cost the loop ~0.2 ms)
+            if t < self.next_auxiliary_s - 1e-9:
+                return
+            self.next_auxiliary_s = t + self.auxiliary_period_s
+            msgs["clock"].clock = stamp
+            self.pub_clock.publish(msgs["clock"])
             wrenches = sim.foot_wrenches()
             for foot in self._feet:
                 w, ws = wrenches[foot], msgs["wrench"][foot]
