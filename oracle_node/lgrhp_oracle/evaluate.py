@@ -170,7 +170,8 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict) -> None:
             ax.scatter([r["time_budget_s"] for r in rows], [r["total_time_s"] for r in rows], s=12, marker=marker,
                        label=method, alpha=0.6)
         lim = max(r["time_budget_s"] for r in cycle_rows if r["family"] == family) * 1.1
-        ax.plot([0, lim], [0, lim], "k--", lw=1, label="compute = budget")
+        diagonal = np.linspace(0.2, lim, 50)  # log axis: no zero
+        ax.plot(diagonal, diagonal, "k--", lw=1, label="compute = budget")
         ax.set_yscale("log")
         ax.set_xlabel("time budget [s]")
         ax.set_ylabel("compute time, oracle + TO [s]")
@@ -220,7 +221,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--out", type=Path, default=EVALUATION_DIR)
+    parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
+    if args.replot:
+        with open(args.out / "cycles.csv") as f:
+            rows = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in csv.DictReader(f)]
+        plot(args.out, rows, json.loads((args.out / "results.json").read_text())["results"])
+        return 0
     torch.set_num_threads(1)
     if args.terrains:
         terrains = [Terrain.load(p) for p in args.terrains]
