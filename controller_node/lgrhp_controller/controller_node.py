@@ -167,13 +167,13 @@ def make_controller():
             t = stamp_s(joints.header.stamp)
             t0 = time.perf_counter()
             wbc = self.wbc
-            soles = wbc.sole_poses(self.q)
-            ref = self.schedule.reference(t, soles, wbc.talos.com(self.q))
+            soles, com = wbc.update_state(self.q, self.v)  # one pass of kinematics for both
+            ref = self.schedule.reference(t, soles, com)
             if ref is None:
                 self.waiting_state = (joints, base)  # synchronized: the simulator waits for us, we for the plan
                 return
             try:
-                out = wbc.compute(self.q, self.v, ref)
+                out = wbc.compute(self.q, self.v, ref, state_updated=True)
             except self._qp_error as exc:
                 self.get_logger().error(f"t = {t:.3f} s: {exc}; repeating the last torques", throttle_duration_sec=1.0)
                 tau, dv = self.last_tau, np.zeros(wbc.nv)

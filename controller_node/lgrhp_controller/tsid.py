@@ -148,14 +148,24 @@ class WholeBodyController:
             return None, status
         return x.copy(), status
 
-    def compute(self, q: np.ndarray, v: np.ndarray, ref: CentroidalReference) -> ControlOutput:
-        """Torques for state (q (nq,), v (nv,)) in Pinocchio conventions tracking ``ref``.
+    def update_state(self, q: np.ndarray, v: np.ndarray) -> tuple[dict, np.ndarray]:
+        """Kinematics and dynamics at (q, v) for the next :meth:`compute` with ``state_updated``;
+        returns the sole poses {foot: (pos, rot)} and the CoM (3,) (what a reference needs)."""
+        self._update(q, v)
+        d = self.data
+        soles = {f: (d.oMf[i].translation.copy(), d.oMf[i].rotation.copy()) for f, i in self.sole_ids.items()}
+        return soles, d.com[0].copy()
+
+    def compute(self, q: np.ndarray, v: np.ndarray, ref: CentroidalReference, state_updated: bool = False) -> ControlOutput:
+        """Torques for state (q (nq,), v (nv,)) in Pinocchio conventions tracking ``ref``
+        (``state_updated``: :meth:`update_state` was just called with the same q, v).
 
         The QP is assembled with block operations (no per-row Python loops): at 500 Hz the
         assembly, not the solve, is what costs time in Python.
         """
         pin = self._pin
-        self._update(q, v)
+        if not state_updated:
+            self._update(q, v)
         d, nv, na, w = self.data, self.nv, self.na, self.w
         stance = tuple(f for f in (LEFT, RIGHT) if ref.feet[f].in_contact)
         nf = 12 * len(stance)

@@ -178,3 +178,17 @@ def test_swing_clears_the_ground_under_its_path(flat_plan, wbc):
     # the whole middle of the swing stays at the apex height: the foot is up before it moves across
     for frac in (0.35, 0.5, 0.65):
         assert swing.at(swing.t0 + frac * swing.duration)[0][2] == pytest.approx(swing.apex_z)
+
+
+def test_update_state_then_compute_equals_compute(wbc):
+    q = wbc.talos.q_reference.copy()
+    v = np.random.default_rng(1).normal(0, 0.05, wbc.nv)
+    soles, com = wbc.update_state(q, v)
+    np.testing.assert_allclose(com, wbc.talos.com(q), atol=1e-12)
+    for foot, (pos, rot) in wbc.sole_poses(q).items():
+        np.testing.assert_allclose(soles[foot][0], pos, atol=1e-12)
+    ref = standing_reference(com, soles, wbc.weight_n)
+    wbc.update_state(q, v)
+    a = wbc.compute(q, v, ref, state_updated=True)
+    b = wbc.compute(q, v, ref)
+    np.testing.assert_allclose(a.tau, b.tau, atol=1e-6)
