@@ -101,7 +101,8 @@ def make_controller():
             self._conv, self._failed = conv, FAILED
             self._feet = (LEFT, RIGHT)
             self._qp_error = QpInfeasible
-            self._tracking_msg = TrackingError
+            self.tracking_msg = TrackingError()
+            self.tracking_msg.header.frame_id = "world"
 
         # -- plans -------------------------------------------------------------------------
         def on_terrain(self, msg) -> None:
@@ -156,7 +157,7 @@ def make_controller():
             self.q[7:] = np.asarray(joints.position)[self.index]
             self.v[0:6] = (tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z)
             self.v[6:] = np.asarray(joints.velocity)[self.index]
-            if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+            if not np.isfinite(self.q.sum() + self.v.sum()):  # one NaN or inf anywhere makes the sum non-finite
                 self.get_logger().error("state with NaN: no command", throttle_duration_sec=1.0)
                 return False
             return True
@@ -202,9 +203,8 @@ def make_controller():
             self._check_done(t)
 
         def _publish_tracking(self, stamp, ref, out, compute_s: float) -> None:
-            msg = self._tracking_msg()
+            msg = self.tracking_msg  # reused: building a message costs more than filling it
             msg.header.stamp = stamp
-            msg.header.frame_id = "world"
             msg.cycle = int(ref.cycle)
             cur = self.schedule.current
             msg.swing_foot = int(cur.swing_foot) if cur is not None else 0
@@ -215,7 +215,7 @@ def make_controller():
                                  ("left_foot_err_w", out.sole_pos_w[0] - ref.feet[0].pos_w),
                                  ("right_foot_err_w", out.sole_pos_w[1] - ref.feet[1].pos_w)):
                 vec = getattr(msg, field)
-                vec.x, vec.y, vec.z = (float(c) for c in value)
+                vec.x, vec.y, vec.z = value.tolist()
             msg.qp_time_s = float(compute_s)
             msg.qp_status = out.qp_status
             self.pub_track.publish(msg)
