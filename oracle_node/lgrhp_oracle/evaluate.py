@@ -221,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--out", type=Path, default=EVALUATION_DIR)
+    parser.add_argument("--merge", action="store_true", help="keep the other families' results already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
     if args.replot:
@@ -269,12 +270,24 @@ def main(argv: list[str] | None = None) -> int:
                             "oracle_time_s": r.oracle_time_s, "solve_time_s": r.solve_time_s,
                             "total_time_s": r.total_time_s, "iterations": r.iterations} for r in ep.reports]
     results = {key: summarize(eps) for key, eps in sorted(episodes.items())}
+    command = "./lgrhp evaluate " + " ".join(argv or [])
+    if args.merge and (args.out / "results.json").exists():
+        # keep the other families' results of an earlier run (e.g. re-evaluating CS2 alone)
+        evaluated = {row["family"] for row in episode_rows}
+        old = json.loads((args.out / "results.json").read_text())
+        results = dict(sorted({**{k: v for k, v in old["results"].items() if k.split("/")[0] not in evaluated},
+                               **results}.items()))
+        for name, rows in (("cycles.csv", cycle_rows), ("episodes.csv", episode_rows)):
+            with open(args.out / name) as f:
+                kept = [r for r in csv.DictReader(f) if r["family"] not in evaluated]
+            rows[:0] = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in kept]
+        command = f"{old.get('command', '')}; then {command}"
     tables = format_tables(results)
     print(tables)
     if skipped:
         print(f"\nskipped (the ground truth failed before the episode window): {', '.join(skipped)}")
     (args.out / "tables.md").write_text(tables + "\n")
-    (args.out / "results.json").write_text(json.dumps({"command": "./lgrhp evaluate " + " ".join(argv or []),
+    (args.out / "results.json").write_text(json.dumps({"command": command,
                                                        "terrains": len(terrains), "skipped": skipped,
                                                        "results": results}, indent=1) + "\n")
     if cycle_rows:
