@@ -128,6 +128,9 @@ def make_controller():
                 self.schedule.no_more_plans = True
             if self.expected_cycles and msg.cycle + 1 >= self.expected_cycles:
                 self.schedule.no_more_plans = True
+            if self.schedule.no_more_plans and self.waiting_state is not None:
+                state, self.waiting_state = self.waiting_state, None  # stop waiting: stand
+                self.tick(*state)
 
         # -- state -> command --------------------------------------------------------------
         def on_joints(self, msg) -> None:
