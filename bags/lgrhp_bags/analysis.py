@@ -58,11 +58,12 @@ def tracking_series(bag: str | Path) -> dict[str, np.ndarray]:
     """The controller's /lgrhp/tracking_error samples as arrays (N = samples): ``t`` (N,) [s]
     simulated time, ``cycle`` (N,), ``swing_foot`` (N,), ``com``/``com_ref``/``com_err``/``ang_mom_err``
     (N, 3), ``foot_err`` (N, 2, 3) [left, right], ``contact`` (N, 2), ``qp_time_s`` (N,)."""
+    from lgrhp_core.ros_conversions import stamp_to_s
     from lgrhp_msgs.msg import TrackingError
 
     rows = [m for _, m in _messages(bag, "/lgrhp/tracking_error", TrackingError)]
     return {
-        "t": np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in rows]),
+        "t": np.array([stamp_to_s(m.header.stamp) for m in rows]),
         "cycle": np.array([m.cycle for m in rows], dtype=int),
         "swing_foot": np.array([m.swing_foot for m in rows], dtype=int),
         "com": np.array([_xyz(m.com_pos_w) for m in rows]).reshape(-1, 3),

@@ -29,17 +29,12 @@ TOPIC_TRACKING = "/lgrhp/tracking_error"
 TOPIC_TERRAIN = "/lgrhp/terrain"
 
 
-def stamp_s(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 def make_controller():
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.event_handler import PublisherEventCallbacks
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from lgrhp_core import LEFT, RIGHT
     from lgrhp_core import ros_conversions as conv
     from lgrhp_core.cycle import FAILED
     from lgrhp_controller.tracking import PlanSchedule
@@ -99,7 +94,6 @@ def make_controller():
             self.cmd.kd = self.kd.tolist()
             self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints); waiting for the simulator")
             self._conv, self._failed = conv, FAILED
-            self._feet = (LEFT, RIGHT)
             self._qp_error = QpInfeasible
             self.tracking_msg = TrackingError()
             self.tracking_msg.header.frame_id = "world"
@@ -168,7 +162,7 @@ def make_controller():
         def tick(self, joints, base) -> None:
             if not self._read_state(joints, base):
                 return
-            t = stamp_s(joints.header.stamp)
+            t = self._conv.stamp_to_s(joints.header.stamp)
             t0 = time.perf_counter()
             wbc = self.wbc
             soles, com = wbc.update_state(self.q, self.v)  # one pass of kinematics for both

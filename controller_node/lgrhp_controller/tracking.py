@@ -51,10 +51,6 @@ class PlanSchedule:
         if cycle >= self.next_cycle:
             self.plans[cycle] = plan
 
-    @property
-    def waiting(self) -> bool:
-        return self.current is None and self.next_cycle not in self.plans
-
     def reference(self, t: float, sole_poses: dict, com_w: np.ndarray) -> CentroidalReference | None:
         """The reference at simulated time t; ``sole_poses`` {foot: (pos, rot)} and ``com_w``
         measured now. None: wait (synchronized mode, the next plan has not come yet)."""

@@ -184,10 +184,7 @@ class WholeBodyController:
         kp_c = self.kp["com_kp"]
         com_acc_des = ref.com_acc_w + kp_c * (ref.com_pos_w - com) + 2 * np.sqrt(kp_c) * (ref.com_vel_w - com_vel)
         ang_rate_des = ref.ang_mom_rate_w + self.kp["angular_momentum_kp"] * (ref.ang_mom_w - ang_mom)
-        # horizontal and vertical CoM weights apart: the vertical one may be set lower so that
-        # the legs' torque limits, not the plan's CoM height, bound how deep the robot squats
-        lin_w = np.sqrt(w["momentum_linear"] * np.array([1.0, 1.0, w.get("momentum_linear_z_factor", 1.0)])) / self.mass_kg
-        cost(lin_w[:, None] * d.Ag[0:3], lin_w * (self.mass_kg * com_acc_des - drift_h[0:3]), 1.0)
+        cost(d.Ag[0:3], self.mass_kg * com_acc_des - drift_h[0:3], w["momentum_linear"] / self.mass_kg**2)
         cost(d.Ag[3:6], ang_rate_des - drift_h[3:6], w["momentum_angular"])
 
         # base orientation: upright, yaw between the feet's yaws

@@ -98,10 +98,6 @@ class CommandMapper:
         return tuple(values)
 
 
-def stamp_to_s(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 def make_sim_node():
     from rclpy.event_handler import PublisherEventCallbacks
     from rclpy.node import Node
@@ -116,7 +112,7 @@ def make_sim_node():
     from std_msgs.msg import Float64
 
     from lgrhp_core import LEFT, RIGHT
-    from lgrhp_core.ros_conversions import terrain_from_msg
+    from lgrhp_core.ros_conversions import stamp_to_s, terrain_from_msg
     from lgrhp_core.terrain import Terrain, TerrainError
     from lgrhp_msgs.msg import JointCommand
     from lgrhp_msgs.msg import Terrain as TerrainMsg
