@@ -240,4 +240,4 @@ def main() -> None:
 
     from lgrhp_core.ros_runtime import run_node
 
-    sys.exit(run_node(make_controller))
+    sys.exit(run_node(make_controller, lean=True))

@@ -9,8 +9,11 @@ import sys
 from typing import Callable
 
 
-def run_node(make_node: Callable[[], "object"], args: list[str] | None = None) -> int:
+def run_node(make_node: Callable[[], "object"], args: list[str] | None = None, lean: bool = False) -> int:
     """Create the node with ``make_node()`` after rclpy.init, spin it, and return an exit code.
+
+    ``lean``: spin with :class:`lgrhp_core.lean_executor.LeanExecutor` (the 500 Hz nodes)
+    instead of rclpy's single-threaded executor.
 
     The node may define ``close()``: it is called once on the way out (after SIGINT or
     SIGTERM too), before the context shuts down, e.g. to finalise a file.
@@ -23,7 +26,12 @@ def run_node(make_node: Callable[[], "object"], args: list[str] | None = None) -
     code = 0
     try:
         node = make_node()
-        rclpy.spin(node)
+        if lean:
+            from lgrhp_core.lean_executor import LeanExecutor
+
+            LeanExecutor(node).spin()
+        else:
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -337,4 +337,4 @@ def make_sim_node():
 def main() -> None:
     from lgrhp_core.ros_runtime import run_node
 
-    sys.exit(run_node(make_sim_node))
+    sys.exit(run_node(make_sim_node, lean=True))

@@ -1,0 +1,122 @@
+"""A lean single-node executor for the 500 Hz simulator <-> controller loop.
+
+rclpy's executors build a new rcl wait set, a handler coroutine and a task for every callback
+they run. At the 500 state and 500 command messages per second of the synchronized loop that
+bookkeeping was about half of the controller's and 40% of the simulator's time (measured with
+py-spy). :class:`LeanExecutor` keeps one rcl wait set for the node's subscriptions, timers,
+guard conditions and waitables (QoS event handlers), re-adds the entities before each wait (as
+rcl requires) and calls the callbacks directly, in the order timers, subscriptions, guard
+conditions, waitables. It rebuilds the wait set when the node's entities change (e.g. a timer
+created in a callback). It has no callback groups, services or clients: a node with services
+or clients is refused. SIGINT / SIGTERM wake it through rclpy's signal guard condition and end
+``spin`` with :class:`rclpy.executors.ExternalShutdownException`, as ``rclpy.spin`` does.
+
+It uses rclpy's own binding layer (``rclpy_implementation``), as rclpy's executors do; the
+rclpy version is pinned in the lock file.
+"""
+from __future__ import annotations
+
+_MESSAGE_ONLY = None  # rclpy's Subscription.CallbackType.MessageOnly, set on first use
+
+#: how long one wait may block before the shutdown flag is looked at again [s]
+WAIT_TIMEOUT_S = 0.1
+
+
+class LeanExecutor:
+    """Spins one rclpy node (subscriptions, timers, guard conditions, waitables)."""
+
+    def __init__(self, node) -> None:
+        global _MESSAGE_ONLY
+        from rclpy.subscription import Subscription
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+        from rclpy.signals import SignalHandlerGuardCondition
+
+        services, clients = list(node.services), list(node.clients)
+        if services or clients:
+            raise ValueError(f"LeanExecutor spins no services or clients (node '{node.get_name()}' has "
+                             f"{len(services)} services, {len(clients)} clients)")
+        self._rclpy = rclpy_implementation
+        _MESSAGE_ONLY = Subscription.CallbackType.MessageOnly
+        self.node = node
+        self.context = node.context
+        self._sigint_gc = SignalHandlerGuardCondition(self.context)
+        self._signature = None
+
+    def _entities(self) -> tuple:
+        n = self.node
+        return (tuple(n.subscriptions), tuple(n.timers), tuple(n.guards), tuple(n.waitables))
+
+    def _build(self, entities: tuple) -> None:
+        from rclpy.waitable import NumberOfEntities
+
+        subs, timers, guards, waitables = entities
+        count = NumberOfEntities(len(subs), len(guards) + 1, len(timers), 0, 0)
+        for w in waitables:
+            count += w.get_num_entities()
+        self._wait_set = self._rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions, count.num_timers,
+                                             count.num_clients, count.num_services, count.num_events,
+                                             self.context.handle)
+        self._subs, self._timers, self._guards, self._waitables = entities
+        self._signature = tuple(len(e) for e in entities)
+
+    def spin_once(self, timeout_s: float = WAIT_TIMEOUT_S) -> None:
+        """Wait up to ``timeout_s`` for work and run every callback that is ready."""
+        from rclpy.executors import ExternalShutdownException
+
+        entities = self._entities()
+        if self._signature is None or tuple(len(e) for e in entities) != self._signature \
+                or entities[:2] != (self._subs, self._timers):
+            self._build(entities)
+        ws = self._wait_set
+        ws.clear_entities()
+        for sub in self._subs:
+            ws.add_subscription(sub.handle)
+        for tmr in self._timers:
+            ws.add_timer(tmr.handle)
+        for gc in self._guards:
+            ws.add_guard_condition(gc.handle)
+        ws.add_guard_condition(self._sigint_gc.handle)
+        for w in self._waitables:
+            w.add_to_wait_set(ws)
+        ws.wait(int(timeout_s * 1e9))
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        ready_timers = ws.get_ready_entities("timer")
+        ready_subs = ws.get_ready_entities("subscription")
+        ready_guards = ws.get_ready_entities("guard_condition")
+        ready_waitables = [w for w in self._waitables if w.is_ready(ws)]
+        if ready_timers:
+            for tmr in self._timers:
+                # a cancelled timer can still be reported ready by rcl: ask the timer itself
+                if tmr.handle.pointer in ready_timers and tmr.handle.is_timer_ready():
+                    tmr.handle.call_timer()
+                    tmr.callback()
+        if ready_subs:
+            for sub in self._subs:
+                if sub.handle.pointer in ready_subs:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if taken is not None:
+                        sub.callback(*(taken[:1] if sub._callback_type is _MESSAGE_ONLY else taken))
+        if ready_guards:
+            for gc in self._guards:
+                if gc.handle.pointer in ready_guards and gc.callback is not None:
+                    gc.callback()
+        for w in ready_waitables:
+            _run(w.execute(w.take_data()))
+
+    def spin(self) -> None:
+        """Run callbacks until the context shuts down (or a callback raises)."""
+        try:
+            while self.context.ok():
+                self.spin_once()
+        finally:
+            self._sigint_gc.destroy()
+
+
+def _run(coroutine) -> None:
+    """Run a waitable's ``execute`` coroutine to its end (they do not await anything)."""
+    try:
+        while True:
+            coroutine.send(None)
+    except StopIteration:
+        pass
