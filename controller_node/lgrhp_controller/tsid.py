@@ -81,6 +81,7 @@ class WholeBodyController:
         self._corner_lower[4:20:5] = float(self.cfg["min_normal_force_n"])
         self._corner_upper = np.zeros(21)
         self._corner_upper[4:20:5] = 1e20
+        self._eye4 = np.eye(4)
         # the legs move freely to place the CoM; torso, arms and head stay near the posture
         # (left free, the QP swings the weak arm joints into their torque limits for momentum)
         legs = np.array([name.startswith("leg_") for name in self.joint_names])
@@ -173,10 +174,13 @@ class WholeBodyController:
         h = np.zeros((n, n))
         g = np.zeros(n)
 
+        # task rows weight |jac dv - target|^2, stacked and added to (h, g) in one product
+        task_jacs, task_targets, task_weights = [], [], []
+
         def cost(jac: np.ndarray, target: np.ndarray, weight: float) -> None:
-            """weight |jac dv - target|^2 on the acceleration block."""
-            h[:nv, :nv] += weight * (jac.T @ jac)
-            g[:nv] -= weight * (jac.T @ target)
+            task_jacs.append(jac)
+            task_targets.append(target)
+            task_weights.append(np.full(len(target), weight))
 
         com, com_vel = d.com[0].copy(), d.vcom[0].copy()
         ang_mom = d.Ag[3:6] @ v
@@ -219,7 +223,7 @@ class WholeBodyController:
             sole_pos[foot] = placement.translation.copy()
             if not fr.in_contact:
                 kp_f = self.kp["swing_foot_kp"]
-                err6 = np.r_[fr.pos_w - placement.translation, pin.log3(fr.rot_w @ rot.T)]
+                err6 = np.concatenate((fr.pos_w - placement.translation, pin.log3(fr.rot_w @ rot.T)))
                 acc_des = fr.acc_w + kp_f * err6 + 2 * np.sqrt(kp_f) * (fr.vel_w - vel)
                 cost(jac, acc_des - drift, w["swing_foot"])
                 continue
@@ -238,14 +242,19 @@ class WholeBodyController:
                               -t2 - self.mu * normal, normal])
             rows = slice(21 * i, 21 * i + 21)
             cols = slice(nv + 12 * i, nv + 12 * i + 12)
-            for c in range(4):  # block diagonal, one 5 x 3 block per corner
-                c_in[21 * i + 5 * c:21 * i + 5 * c + 5, nv + 12 * i + 3 * c:nv + 12 * i + 3 * c + 3] = block
+            # block diagonal, one 5 x 3 block per corner: kron(I_4, block)
+            c_in[21 * i:21 * i + 20, cols] = (self._eye4[:, None, :, None] * block[None, :, None, :]).reshape(20, 12)
             c_in[21 * i + 20, cols] = np.concatenate((normal, normal, normal, normal))
             l_in[rows], u_in[rows] = self._corner_lower, self._corner_upper
             u_in[21 * i + 20] = max(fr.max_normal_force_n, 0.0)  # the total normal force: the force ramp
             # forces toward the plan's
             diag[nv + 12 * i:nv + 12 * i + 12] += w["force_reference"]
             g[cols] -= w["force_reference"] * fr.corner_forces_w.reshape(12)
+
+        jac = np.concatenate(task_jacs)
+        weights = np.concatenate(task_weights)
+        h[:nv, :nv] += jac.T @ (weights[:, None] * jac)
+        g[:nv] -= jac.T @ (weights * np.concatenate(task_targets))
 
         # dynamics M dv + h = S^T tau + Jc^T f: floating-base rows equal, joint rows give tau
         m_full = d.M.copy()  # Pinocchio fills the upper triangle only
