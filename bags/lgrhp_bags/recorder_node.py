@@ -34,11 +34,14 @@ def qos_yaml(profile) -> str:
 
 def make_recorder():
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     class Recorder(Node):
         def __init__(self) -> None:
-            super().__init__("recorder")
+            # no parameter services, so that the lean executor can spin it (1500 messages/s at 500 Hz)
+            super().__init__("recorder", start_parameter_services=False, parameter_overrides=[
+                Parameter("start_type_description_service", value=False)])
             out = Path(self.declare_parameter("output_dir", "bags").value)
             name = self.declare_parameter("bag_name", "").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
             period = float(self.declare_parameter("discovery_period_s", 0.5).value)
@@ -95,4 +98,4 @@ def make_recorder():
 def main() -> None:
     from lgrhp_core.ros_runtime import run_node
 
-    sys.exit(run_node(make_recorder))
+    sys.exit(run_node(make_recorder, lean=True))
