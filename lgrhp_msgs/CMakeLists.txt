@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CycleReport.msg"
   "msg/JointCommand.msg"
   "msg/TrackingError.msg"
+  "msg/RobotState.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

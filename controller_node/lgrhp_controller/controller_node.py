@@ -1,7 +1,6 @@
 """The controller node (``lgrhp-controller``): a thin rclpy shell around the inverse-dynamics QP.
 
-Subscribes ``/lgrhp/joint_states`` and ``/lgrhp/base_state`` (the simulator's state, paired
-by stamp), ``/lgrhp/plan`` (centroidal plans, queued by cycle) and ``/lgrhp/cycle_report``
+Subscribes ``/lgrhp/robot_state`` (the simulator's state, lgrhp_msgs/RobotState), ``/lgrhp/plan`` (centroidal plans, queued by cycle) and ``/lgrhp/cycle_report``
 (a FAILED cycle means no more plans) and the latched ``/lgrhp/terrain`` (swings clear the
 ground under their path). For every state it publishes ``/lgrhp/joint_command``
 stamped with the state's time (torques + the joint PD of the config), and every
@@ -20,8 +19,7 @@ import time
 
 import numpy as np
 
-TOPIC_JOINT_STATES = "/lgrhp/joint_states"
-TOPIC_BASE_STATE = "/lgrhp/base_state"
+TOPIC_ROBOT_STATE = "/lgrhp/robot_state"
 TOPIC_PLAN = "/lgrhp/plan"
 TOPIC_REPORT = "/lgrhp/cycle_report"
 TOPIC_COMMAND = "/lgrhp/joint_command"
@@ -40,13 +38,11 @@ def make_controller():
     from lgrhp_controller.tracking import PlanSchedule
     from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
     from lgrhp_core.terrain import TerrainError
-    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, Terrain as TerrainMsg, TrackingError
-    from nav_msgs.msg import Odometry
-    from sensor_msgs.msg import JointState
+    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, RobotState, Terrain as TerrainMsg, TrackingError
 
     class Controller(Node):
         def __init__(self) -> None:
-            # no parameter services: their waitables are polled on every 500 Hz state message
+            # no parameter services: the lean executor spins it (500 state messages per second)
             super().__init__("controller", start_parameter_services=False, parameter_overrides=[
                 Parameter("start_type_description_service", value=False)])
             self.mode = self.declare_parameter("mode", "synchronized").value
@@ -65,12 +61,12 @@ def make_controller():
                                          float(cfg["landing_depth_m"]), synchronized=self.mode == "synchronized",
                                          foot_half_size_m=(foot.length_m / 2, foot.width_m / 2))
             self.names = self.wbc.joint_names
-            self.index = None  # JointState order -> Pinocchio order
+            self.index = None  # RobotState joint order -> Pinocchio order (None: not checked yet)
+            self.state_names = None
             self.kp = np.full(self.wbc.na, float(cfg["joint_pd"]["kp"]))
             self.kd = np.full(self.wbc.na, float(cfg["joint_pd"]["kd"]))
             self.q = np.zeros(self.wbc.model.nq)
             self.v = np.zeros(self.wbc.nv)
-            self.pending_joints, self.pending_base = {}, {}
             self.last_tracking_t = -1e9
             self.done_since = None
             self.compute_s, self.ticks = 0.0, 0
@@ -82,8 +78,7 @@ def make_controller():
             quiet = PublisherEventCallbacks(use_default_callbacks=False)
             self.pub_cmd = self.create_publisher(JointCommand, TOPIC_COMMAND, qos, event_callbacks=quiet)
             self.pub_track = self.create_publisher(TrackingError, TOPIC_TRACKING, qos, event_callbacks=quiet)
-            self.create_subscription(JointState, TOPIC_JOINT_STATES, self.on_joints, qos)
-            self.create_subscription(Odometry, TOPIC_BASE_STATE, self.on_base, qos)
+            self.create_subscription(RobotState, TOPIC_ROBOT_STATE, self.tick, qos)
             self.create_subscription(CentroidalPlan, TOPIC_PLAN, self.on_plan, 10)
             self.create_subscription(CycleReport, TOPIC_REPORT, self.on_report, 10)
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -114,7 +109,7 @@ def make_controller():
             self.schedule.add_plan(plan, int(msg.cycle))
             if self.waiting_state is not None:  # the synchronized simulator waits for this plan
                 state, self.waiting_state = self.waiting_state, None
-                self.tick(*state)
+                self.tick(state)
 
         def on_report(self, msg) -> None:
             if msg.status == self._failed:
@@ -124,51 +119,41 @@ def make_controller():
                 self.schedule.no_more_plans = True
             if self.schedule.no_more_plans and self.waiting_state is not None:
                 state, self.waiting_state = self.waiting_state, None  # stop waiting: stand
-                self.tick(*state)
+                self.tick(state)
 
         # -- state -> command --------------------------------------------------------------
-        def on_joints(self, msg) -> None:
-            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            if key in self.pending_base:
-                self.tick(msg, self.pending_base.pop(key))
-            else:
-                self.pending_joints = {key: msg}
-
-        def on_base(self, msg) -> None:
-            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            if key in self.pending_joints:
-                self.tick(self.pending_joints.pop(key), msg)
-            else:
-                self.pending_base = {key: msg}
-
-        def _read_state(self, joints, base) -> bool:
-            if self.index is None or len(joints.name) != len(self.names):
+        def _read_state(self, msg) -> bool:
+            names = msg.joint_names
+            if names != self.state_names:
                 try:
-                    self.index = np.array([list(joints.name).index(n) for n in self.names])
+                    self.index = np.array([list(names).index(n) for n in self.names])
                 except ValueError:
-                    self.get_logger().error("joint states do not name every joint of the model", throttle_duration_sec=5.0)
+                    self.get_logger().error("robot state does not name every joint of the model", throttle_duration_sec=5.0)
                     return False
-            p, o = base.pose.pose.position, base.pose.pose.orientation
-            tw = base.twist.twist
-            self.q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)  # Pinocchio: quaternion xyzw
-            self.q[7:] = np.asarray(joints.position)[self.index]
-            self.v[0:6] = (tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z)
-            self.v[6:] = np.asarray(joints.velocity)[self.index]
+                self.state_names = names
+            if len(msg.base_pose) != 7 or len(msg.base_twist) != 6 or not (
+                    len(msg.joint_position) == len(msg.joint_velocity) == len(names)):
+                self.get_logger().error("robot state with arrays of the wrong size: no command", throttle_duration_sec=1.0)
+                return False
+            self.q[0:7] = msg.base_pose  # Pinocchio: position, quaternion xyzw
+            self.q[7:] = np.asarray(msg.joint_position)[self.index]
+            self.v[0:6] = msg.base_twist  # base frame, as Pinocchio's free flyer
+            self.v[6:] = np.asarray(msg.joint_velocity)[self.index]
             if not np.isfinite(self.q.sum() + self.v.sum()):  # one NaN or inf anywhere makes the sum non-finite
                 self.get_logger().error("state with NaN: no command", throttle_duration_sec=1.0)
                 return False
             return True
 
-        def tick(self, joints, base) -> None:
-            if not self._read_state(joints, base):
+        def tick(self, state) -> None:
+            if not self._read_state(state):
                 return
-            t = self._conv.stamp_to_s(joints.header.stamp)
+            t = self._conv.stamp_to_s(state.header.stamp)
             t0 = time.perf_counter()
             wbc = self.wbc
             soles, com = wbc.update_state(self.q, self.v)  # one pass of kinematics for both
             ref = self.schedule.reference(t, soles, com)
             if ref is None:
-                self.waiting_state = (joints, base)  # synchronized: the simulator waits for us, we for the plan
+                self.waiting_state = state  # synchronized: the simulator waits for us, we for the plan
                 return
             try:
                 out = wbc.compute(self.q, self.v, ref, state_updated=True)
@@ -186,7 +171,7 @@ def make_controller():
                     raise SystemExit(0)
             dt = float(wbc.cfg["control_period_s"])
             cmd = self.cmd
-            cmd.header.stamp = joints.header.stamp
+            cmd.header.stamp = state.header.stamp
             cmd.effort_ff = tau.tolist()
             cmd.position = (self.q[7:] + self.v[6:] * dt + 0.5 * dv[6:] * dt * dt).tolist()
             cmd.velocity = (self.v[6:] + dv[6:] * dt).tolist()
@@ -196,7 +181,7 @@ def make_controller():
             self.ticks += 1
             if out is not None and t - self.last_tracking_t >= self.tracking_period_s - 1e-9:
                 self.last_tracking_t = t
-                self._publish_tracking(joints.header.stamp, ref, out, compute_s)
+                self._publish_tracking(state.header.stamp, ref, out, compute_s)
             self._check_done(t)
 
         def _publish_tracking(self, stamp, ref, out, compute_s: float) -> None:

@@ -42,8 +42,7 @@ def node_rtf(terrain_file: Path, sim_seconds: float, log_dir: Path) -> str:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from lgrhp_core.rosenv import DomainIdLease, ros_environment
-    from lgrhp_msgs.msg import JointCommand
-    from sensor_msgs.msg import JointState
+    from lgrhp_msgs.msg import JointCommand, RobotState
 
     with DomainIdLease() as lease:
         env = ros_environment(lease.domain_id, log_dir)
@@ -61,14 +60,14 @@ def node_rtf(terrain_file: Path, sim_seconds: float, log_dir: Path) -> str:
 
             def on_state(msg):
                 if not hold:
-                    n = len(msg.name)
-                    hold["msg"] = JointCommand(name=list(msg.name), effort_ff=[0.0] * n, position=list(msg.position),
+                    n = len(msg.joint_names)
+                    hold["msg"] = JointCommand(name=list(msg.joint_names), effort_ff=[0.0] * n, position=list(msg.joint_position),
                                                velocity=[0.0] * n, kp=[3000.0] * n, kd=[100.0] * n)
                 cmd = hold["msg"]
                 cmd.header.stamp = msg.header.stamp
                 pub.publish(cmd)
 
-            node.create_subscription(JointState, "/lgrhp/joint_states", on_state, qos)
+            node.create_subscription(RobotState, "/lgrhp/robot_state", on_state, qos)
             while proc.poll() is None:
                 rclpy.spin_once(node, timeout_sec=0.1)
             node.destroy_node()

@@ -3,9 +3,12 @@
 Terrain: the ``terrain_file`` parameter if set, else the first message of the latched
 ``/lgrhp/terrain`` topic.
 
-Publishes, stamped with the simulated time t, every control period (clock and foot wrenches
-every ``auxiliary_period_s``):
+Publishes, stamped with the simulated time t, ``/lgrhp/robot_state`` every control period and
+the others every ``auxiliary_period_s``:
 
+- ``/lgrhp/robot_state`` (lgrhp_msgs/RobotState): joint names, positions, velocities and applied
+  torques in Pinocchio's order, the base pose (position, quaternion xyzw) in the world and its
+  twist in the base frame: the controller's input, one message per control period;
 - ``/clock`` (rosgraph_msgs/Clock): t;
 - ``/lgrhp/joint_states`` (sensor_msgs/JointState): joint names in Pinocchio's order, position
   [rad], velocity [rad/s], effort = the torque applied over the last control period [N m]
@@ -34,8 +37,8 @@ Parameters:
   (a whole number of ``sim.timestep_s`` steps).
 - ``duration_s`` (0 = forever): the node exits (code 0) after this much simulated time.
 - ``terrain_file`` (''), ``rtf_log_period_s`` (5.0), ``republish_period_s`` (0.5),
-  ``auxiliary_period_s`` (0.01: ``/clock`` and the foot wrenches are published at this period,
-  joint and base states every control period).
+  ``auxiliary_period_s`` (0.01: ``/clock``, joint states, base state and foot wrenches are
+  published at this period, ``/lgrhp/robot_state`` every control period).
 """
 from __future__ import annotations
 
@@ -47,6 +50,7 @@ import numpy as np
 
 TERRAIN_TOPIC = "/lgrhp/terrain"
 COMMAND_TOPIC = "/lgrhp/joint_command"
+ROBOT_STATE_TOPIC = "/lgrhp/robot_state"
 JOINT_STATE_TOPIC = "/lgrhp/joint_states"
 BASE_STATE_TOPIC = "/lgrhp/base_state"
 FOOT_WRENCH_TOPICS = {0: "/lgrhp/foot_wrenches/left", 1: "/lgrhp/foot_wrenches/right"}
@@ -114,7 +118,7 @@ def make_sim_node():
     from lgrhp_core import LEFT, RIGHT
     from lgrhp_core.ros_conversions import stamp_to_s, terrain_from_msg
     from lgrhp_core.terrain import Terrain, TerrainError
-    from lgrhp_msgs.msg import JointCommand
+    from lgrhp_msgs.msg import JointCommand, RobotState
     from lgrhp_msgs.msg import Terrain as TerrainMsg
     from lgrhp_sim.mujoco_model import sim_config
 
@@ -155,13 +159,14 @@ def make_sim_node():
                 return self.create_publisher(msg_type, topic, reliable,
                                              event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
+            self.pub_state = publisher(RobotState, ROBOT_STATE_TOPIC)
             self.pub_clock = publisher(Clock, "/clock")
             self.pub_joints = publisher(JointState, JOINT_STATE_TOPIC)
             self.pub_base = publisher(Odometry, BASE_STATE_TOPIC)
             self.pub_wrench = {f: publisher(WrenchStamped, t) for f, t in FOOT_WRENCH_TOPICS.items()}
             self.pub_rtf = publisher(Float64, RTF_TOPIC)
             self.create_subscription(JointCommand, COMMAND_TOPIC, self.on_command, reliable)
-            self._msgs = {"clock": Clock(), "joints": JointState(), "base": Odometry(),
+            self._msgs = {"state": RobotState(), "clock": Clock(), "joints": JointState(), "base": Odometry(),
                           "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
             self._time_msg = Time
             self._feet = (LEFT, RIGHT)
@@ -199,6 +204,9 @@ def make_sim_node():
             base_link = self.sim.model.body(1).name
             js = self._msgs["joints"]
             js.name = list(self.sim.joint_names)
+            state = self._msgs["state"]
+            state.header.frame_id = "world"
+            state.joint_names = list(self.sim.joint_names)
             base = self._msgs["base"]
             base.header.frame_id, base.child_frame_id = "world", base_link
             for w in self._msgs["wrench"].values():
@@ -218,12 +226,24 @@ def make_sim_node():
             if stamp.nanosec >= 1_000_000_000:
                 stamp = self._time_msg(sec=sec + 1, nanosec=stamp.nanosec - 1_000_000_000)
             q, v = sim.state()
+            torques = sim.applied_torques()
+            # array('d') is taken as is by the message setters (no per-element checks)
+            state = msgs["state"]
+            state.header.stamp = stamp
+            state.joint_position = array.array("d", q[7:].tobytes())
+            state.joint_velocity = array.array("d", v[6:].tobytes())
+            state.joint_effort = array.array("d", torques.tobytes())
+            state.base_pose = array.array("d", q[:7].tobytes())
+            state.base_twist = array.array("d", v[:6].tobytes())
+            self.pub_state.publish(state)
+            # the controller takes robot_state only; the standard messages follow at
+            # auxiliary_period_s (every control period they would cost the loop ~0.3 ms)
+            if t < self.next_auxiliary_s - 1e-9:
+                return
+            self.next_auxiliary_s = t + self.auxiliary_period_s
             js = msgs["joints"]
             js.header.stamp = stamp
-            # array('d') is taken as is by the message setters (no per-element checks)
-            js.position = array.array("d", q[7:].tobytes())
-            js.velocity = array.array("d", v[6:].tobytes())
-            js.effort = array.array("d", sim.applied_torques().tobytes())
+            js.position, js.velocity, js.effort = state.joint_position, state.joint_velocity, state.joint_effort
             self.pub_joints.publish(js)
             base = msgs["base"]
             base.header.stamp = stamp
@@ -234,11 +254,6 @@ def make_sim_node():
             lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
             ang.x, ang.y, ang.z = float(v[3]), float(v[4]), float(v[5])
             self.pub_base.publish(base)
-            # the controller waits for joints and base only; clock and wrenches follow, at
-            # auxiliary_period_s (every control period would cost the loop ~0.2 ms)
-            if t < self.next_auxiliary_s - 1e-9:
-                return
-            self.next_auxiliary_s = t + self.auxiliary_period_s
             msgs["clock"].clock = stamp
             self.pub_clock.publish(msgs["clock"])
             wrenches = sim.foot_wrenches()
@@ -252,6 +267,7 @@ def make_sim_node():
 
         def republish_until_started(self) -> None:
             if self.sim is not None and not self.started:
+                self.next_auxiliary_s = -1.0  # every topic, for late subscribers
                 self.publish_state()
 
         # --- commands in ---------------------------------------------------------------------

@@ -18,15 +18,16 @@ def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
 
     from lgrhp_core.talos import load_talos
     from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_msgs.msg import JointCommand
+    from lgrhp_msgs.msg import JointCommand, RobotState
 
     terrain_file = tmp_path / "flat.json"
     generate_terrain("flat", 0).save(terrain_file)
     proc = processes.start("sim", [venv_script("lgrhp-sim"), "--ros-args", "-p", f"terrain_file:={terrain_file}",
                                    "-p", "republish_period_s:=0.2"])
     qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-    states, bases, wrenches = [], [], []
-    rcl_node.create_subscription(JointState, "/lgrhp/joint_states", states.append, qos)
+    states, joint_states, bases, wrenches = [], [], [], []
+    rcl_node.create_subscription(RobotState, "/lgrhp/robot_state", states.append, qos)
+    rcl_node.create_subscription(JointState, "/lgrhp/joint_states", joint_states.append, qos)
     rcl_node.create_subscription(Odometry, "/lgrhp/base_state", bases.append, qos)
     rcl_node.create_subscription(WrenchStamped, "/lgrhp/foot_wrenches/left", wrenches.append, qos)
     pub = rcl_node.create_publisher(JointCommand, "/lgrhp/joint_command", qos)
@@ -45,19 +46,26 @@ def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
     def stamps() -> list[float]:
         return sorted({m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states})
 
-    spin_until(lambda: states and pub.get_subscription_count() > 0, 40.0, "the first joint state")
+    spin_until(lambda: states and pub.get_subscription_count() > 0, 40.0, "the first robot state")
     assert proc.poll() is None
     first = states[0]
     talos = load_talos()
-    assert list(first.name) == list(talos.model.names[2:])
-    assert np.allclose(first.position, talos.q_reference[7:])
+    assert list(first.joint_names) == list(talos.model.names[2:])
+    assert np.allclose(first.joint_position, talos.q_reference[7:])
+    from lgrhp_sim.simulator import initial_configuration
+
+    assert np.allclose(first.base_pose, initial_configuration(generate_terrain("flat", 0))[:7], atol=1e-6)
+    assert np.allclose(first.base_twist, 0.0)
     spin_for(0.6)                                    # republished, but no command: no time passes
     assert stamps() == [0.0] and len(states) >= 2
     assert bases and bases[-1].child_frame_id == "base_link" and bases[-1].header.frame_id == "world"
+    assert joint_states and np.allclose(joint_states[-1].position, first.joint_position)
+    assert np.allclose([bases[-1].pose.pose.position.z, bases[-1].pose.pose.orientation.w],
+                       [first.base_pose[2], first.base_pose[6]])
     assert wrenches and wrenches[-1].wrench.force.z > 0   # the left foot carries weight
 
-    names = list(first.name)
-    hold = np.array(first.position)
+    names = list(first.joint_names)
+    hold = np.array(first.joint_position)
 
     def command(stamp_s: float, **override) -> JointCommand:
         msg = JointCommand()
@@ -86,7 +94,7 @@ def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
     spin_for(0.3)
     assert np.allclose(stamps(), [0.0, 0.002, 0.004, 0.006])
     latest = max(states, key=lambda m: m.header.stamp.nanosec)
-    assert np.abs(np.array(latest.effort)).max() > 0.0     # torques are applied and reported
+    assert np.abs(np.array(latest.joint_effort)).max() > 0.0     # torques are applied and reported
 
     assert processes.stop(proc) == 0
     log = proc.log_path.read_text()
