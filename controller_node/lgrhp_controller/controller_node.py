@@ -63,8 +63,6 @@ def make_controller():
             self.names = self.wbc.joint_names
             self.index = None  # RobotState joint order -> Pinocchio order (None: not checked yet)
             self.state_names = None
-            self.kp = np.full(self.wbc.na, float(cfg["joint_pd"]["kp"]))
-            self.kd = np.full(self.wbc.na, float(cfg["joint_pd"]["kd"]))
             self.q = np.zeros(self.wbc.model.nq)
             self.v = np.zeros(self.wbc.nv)
             self.last_tracking_t = -1e9
@@ -85,8 +83,8 @@ def make_controller():
             self.create_subscription(TerrainMsg, TOPIC_TERRAIN, self.on_terrain, latched)
             self.cmd = JointCommand()
             self.cmd.name = list(self.names)
-            self.cmd.kp = self.kp.tolist()
-            self.cmd.kd = self.kd.tolist()
+            self.cmd.kp = self.wbc.joint_kp.tolist()
+            self.cmd.kd = self.wbc.joint_kd.tolist()
             self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints); waiting for the simulator")
             self._conv, self._failed = conv, FAILED
             self._qp_error = QpInfeasible
@@ -173,8 +171,8 @@ def make_controller():
             cmd = self.cmd
             cmd.header.stamp = state.header.stamp
             cmd.effort_ff = tau.tolist()
-            cmd.position = (self.q[7:] + self.v[6:] * dt + 0.5 * dv[6:] * dt * dt).tolist()
-            cmd.velocity = (self.v[6:] + dv[6:] * dt).tolist()
+            position, velocity = wbc.joint_targets(self.q, self.v, dv, dt)
+            cmd.position, cmd.velocity = position.tolist(), velocity.tolist()
             self.pub_cmd.publish(cmd)
             compute_s = time.perf_counter() - t0
             self.compute_s += compute_s

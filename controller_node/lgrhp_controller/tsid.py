@@ -49,7 +49,16 @@ class QpInfeasible(RuntimeError):
 
 
 class WholeBodyController:
-    """Inverse dynamics of the Pinocchio Talos model (``lgrhp_core.talos``), joints in Pinocchio order."""
+    """Inverse dynamics of the Pinocchio Talos model (``lgrhp_core.talos``), joints in Pinocchio order.
+
+    The interface is the whole robot: ``compute`` takes q (nq,), v (nv,) of the full model and
+    returns a torque for every joint. The QP itself runs on ``qp_model``, the legs and torso
+    (Pinocchio's reduced model with the arms, grippers and head locked at the posture, the
+    config's ``locked_joints``): those joints are held by the simulator's joint PD
+    (``joint_kp``, ``joint_kd``) around the posture, their feed-forward torque the gravity
+    torque of the full model. 38 -> 20 DoF: at 500 Hz the QP, not the robot, costs the time,
+    and the arms barely move while walking.
+    """
 
     def __init__(self) -> None:
         import pinocchio as pin
@@ -57,24 +66,41 @@ class WholeBodyController:
         cfg = load_config()
         self.cfg = cfg["controller"]
         self.talos = load_talos()
-        self.model = self.talos.model
-        self.data = self.model.createData()
+        self.model = self.talos.model  # the full robot
+        self.full_data = self.model.createData()
         self.nv, self.na = self.model.nv, self.model.nv - 6
         self.mass_kg = self.talos.mass_kg
         self.weight_n = self.mass_kg * 9.81
         self.mu = float(cfg["contact"]["friction_coefficient"])
         self.tau_max = np.array(self.model.effortLimit[6:])
         self.corners_sole = self.talos.foot.corners_sole.copy()
-        self.sole_ids = dict(self.talos.sole_frame_ids)
-        self.base_id = self.model.getFrameId("base_link")
         self.q_posture = self.talos.q_reference.copy()
         self.joint_names = [self.model.names[i] for i in range(2, self.model.njoints)]
+        # the QP's model: the full model with the locked joints fixed at the posture
+        locked_cfg = self.cfg["locked_joints"]
+        self.locked = np.array([n.startswith(tuple(locked_cfg["prefixes"])) for n in self.joint_names])  # (na,)
+        self.qp_model = pin.buildReducedModel(
+            self.model, [self.model.getJointId(n) for n, lock in zip(self.joint_names, self.locked) if lock], self.q_posture)
+        self.data = self.qp_model.createData()
+        joints = [self.model.joints[self.model.getJointId(n)] for n in list(self.qp_model.names)[2:]]
+        self.q_map = np.concatenate((np.arange(7), [j.idx_q for j in joints]))  # QP q = full q[q_map]
+        self.v_map = np.concatenate((np.arange(6), [j.idx_v for j in joints]))  # QP v = full v[v_map]
+        self.nv_qp = self.qp_model.nv
+        self.tau_max_qp = np.array(self.qp_model.effortLimit[6:])
+        self.q_posture_qp = self.q_posture[self.q_map]
+        self.sole_ids = {f: self.qp_model.getFrameId(self.model.frames[i].name) for f, i in self.talos.sole_frame_ids.items()}
+        self.base_id = self.qp_model.getFrameId("base_link")
+        # joint PD sent with the torques: damping on the QP's joints, a stiff hold on the locked
+        # ones (stiffness scaled by each joint's effort limit: the weak wrists get soft gains)
+        pd = self.cfg["joint_pd"]
+        self.joint_kp = np.where(self.locked, float(locked_cfg["kp_per_effort_limit"]) * self.tau_max, float(pd["kp"]))
+        self.joint_kd = np.where(self.locked, float(locked_cfg["kd_per_kp_s"]) * self.joint_kp, float(pd["kd"]))
         g = self.cfg["gains"]
         self.kp = {k: float(v) for k, v in g.items()}
         self.w = {k: float(v) for k, v in self.cfg["weights"].items()}
         self._pin = pin
         self._qps: dict = {}
-        self._lower = np.tril_indices(self.nv, -1)
+        self._lower = np.tril_indices(self.nv_qp, -1)
         # bounds of one foot's 21 force rows: 4 pyramid facets and the unilateral force per
         # corner, then the foot's total normal force (its upper bound is set per tick)
         self._corner_lower = np.full(21, -1e20)
@@ -82,32 +108,33 @@ class WholeBodyController:
         self._corner_upper = np.zeros(21)
         self._corner_upper[4:20:5] = 1e20
         self._eye4 = np.eye(4)
-        # the legs move freely to place the CoM; torso, arms and head stay near the posture
-        # (left free, the QP swings the weak arm joints into their torque limits for momentum)
-        legs = np.array([name.startswith("leg_") for name in self.joint_names])
+        # the legs move freely to place the CoM; the torso stays near the posture
+        legs = np.array([name.startswith("leg_") for name in list(self.qp_model.names)[2:]])
         self.posture_weights = np.where(legs, self.w["posture_legs"], self.w["posture_upper_body"])
 
     # -- kinematics -----------------------------------------------------------------------
     def sole_poses(self, q: np.ndarray) -> dict:
-        """{foot: (pos (3,), rot (3, 3))} world placements of the sole frames."""
+        """{foot: (pos (3,), rot (3, 3))} world placements of the sole frames at the full q (nq,)."""
         pin = self._pin
-        pin.framesForwardKinematics(self.model, self.data, q)
+        pin.framesForwardKinematics(self.qp_model, self.data, q[self.q_map])
         return {f: (self.data.oMf[i].translation.copy(), self.data.oMf[i].rotation.copy()) for f, i in self.sole_ids.items()}
 
     def _update(self, q: np.ndarray, v: np.ndarray) -> None:
-        pin, m, d = self._pin, self.model, self.data
+        """The QP model's terms at the full (q, v), kept with the reduced (q, v) for compute."""
+        pin, m, d = self._pin, self.qp_model, self.data
+        q, v = self._qr, self._vr = q[self.q_map], v[self.v_map]
         pin.computeAllTerms(m, d, q, v)  # M, nle, joint Jacobians, CoM, Jcom, centroidal map Ag
         pin.updateFramePlacements(m, d)
         pin.dccrba(m, d, q, v)  # Ag and its time derivative
-        pin.forwardKinematics(m, d, q, v, np.zeros(self.nv))  # accelerations with dv = 0: the drifts J_dot v
+        pin.forwardKinematics(m, d, q, v, np.zeros(self.nv_qp))  # accelerations with dv = 0: the drifts J_dot v
 
     def _frame_terms(self, frame_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (6, nv), drift J_dot v (6,), velocity (6,)) of a frame, world-aligned at its origin."""
         pin = self._pin
         rf = pin.LOCAL_WORLD_ALIGNED
-        jac = pin.getFrameJacobian(self.model, self.data, frame_id, rf)
-        drift = pin.getFrameClassicalAcceleration(self.model, self.data, frame_id, rf).vector
-        vel = pin.getFrameVelocity(self.model, self.data, frame_id, rf).vector
+        jac = pin.getFrameJacobian(self.qp_model, self.data, frame_id, rf)
+        drift = pin.getFrameClassicalAcceleration(self.qp_model, self.data, frame_id, rf).vector
+        vel = pin.getFrameVelocity(self.qp_model, self.data, frame_id, rf).vector
         return jac, drift, vel
 
     # -- the QP ---------------------------------------------------------------------------
@@ -167,7 +194,9 @@ class WholeBodyController:
         pin = self._pin
         if not state_updated:
             self._update(q, v)
-        d, nv, na, w = self.data, self.nv, self.na, self.w
+        q_full = q
+        q, v = self._qr, self._vr  # the QP model's
+        d, nv, na, w = self.data, self.nv_qp, self.nv_qp - 6, self.w
         stance = tuple(f for f in (LEFT, RIGHT) if ref.feet[f].in_contact)
         nf = 12 * len(stance)
         n = nv + nf
@@ -202,7 +231,7 @@ class WholeBodyController:
 
         # posture and regularisation: diagonal terms
         kp_p = self.kp["posture_kp"]
-        q_err = pin.difference(self.model, q, self.q_posture)[6:]
+        q_err = pin.difference(self.qp_model, q, self.q_posture_qp)[6:]
         diag = h.reshape(-1)[:: n + 1]  # a view of h's diagonal
         diag[6:nv] += self.posture_weights
         g[6:nv] -= self.posture_weights * (kp_p * q_err - 2 * np.sqrt(kp_p) * v[6:])
@@ -265,8 +294,8 @@ class WholeBodyController:
         tau_rows = slice(21 * len(stance), None)
         c_in[tau_rows, :nv] = m_full[6:]
         c_in[tau_rows, nv:] = -jc_all[:, 6:].T
-        l_in[tau_rows] = -self.tau_max - d.nle[6:]
-        u_in[tau_rows] = self.tau_max - d.nle[6:]
+        l_in[tau_rows] = -self.tau_max_qp - d.nle[6:]
+        u_in[tau_rows] = self.tau_max_qp - d.nle[6:]
 
         x, status = self._solve(stance, h, g, eq_a, eq_b, c_in, l_in, u_in)
         if x is None:
@@ -281,4 +310,16 @@ class WholeBodyController:
         dv, f = x[:nv], x[nv:]
         tau = m_full[6:] @ dv + d.nle[6:] - jc_all[:, 6:].T @ f
         forces = {foot: f[12 * i:12 * i + 12].reshape(4, 3) for i, foot in enumerate(stance)}
-        return ControlOutput(np.clip(tau, -self.tau_max, self.tau_max), dv, forces, com, ang_mom, sole_pos, status)
+        # the whole robot: the QP's joints, and the gravity torque on the locked ones
+        tau_full = self._pin.computeGeneralizedGravity(self.model, self.full_data, q_full)[6:]
+        tau_full[~self.locked] = tau
+        dv_full = np.zeros(self.nv)
+        dv_full[self.v_map] = dv
+        return ControlOutput(np.clip(tau_full, -self.tau_max, self.tau_max), dv_full, forces, com, ang_mom, sole_pos, status)
+
+    def joint_targets(self, q: np.ndarray, v: np.ndarray, dv: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(position (na,), velocity (na,)) targets of the joint PD over the next ``dt`` [s]:
+        the QP's joints where their acceleration ``dv`` (nv,) takes them, the locked ones the posture."""
+        position = np.where(self.locked, self.q_posture[7:], q[7:] + v[6:] * dt + 0.5 * dv[6:] * dt * dt)
+        velocity = np.where(self.locked, 0.0, v[6:] + dv[6:] * dt)
+        return position, velocity

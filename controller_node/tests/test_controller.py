@@ -106,17 +106,19 @@ def test_qp_solution_satisfies_the_rigid_body_dynamics(wbc):
             if foot not in stance:
                 ref.feet[foot].in_contact = False
         out = wbc.compute(q, v, ref)
-        m = pin.crba(wbc.model, wbc.model.createData(), q)
+        # the QP's model (legs and torso; arms, grippers and head locked at the posture)
+        model, qr, vr, dvr = wbc.qp_model, q[wbc.q_map], v[wbc.v_map], out.dv[wbc.v_map]
+        m = pin.crba(model, model.createData(), qr)
         m = np.triu(m) + np.triu(m, 1).T
-        h = pin.rnea(wbc.model, wbc.model.createData(), q, v, np.zeros(wbc.nv))
-        data = wbc.model.createData()
-        pin.computeJointJacobians(wbc.model, data, q)
-        pin.framesForwardKinematics(wbc.model, data, q)
-        generalized = np.zeros(wbc.nv)
-        generalized[6:] = out.tau
+        h = pin.rnea(model, model.createData(), qr, vr, np.zeros(model.nv))
+        data = model.createData()
+        pin.computeJointJacobians(model, data, qr)
+        pin.framesForwardKinematics(model, data, qr)
+        generalized = np.zeros(model.nv)
+        generalized[6:] = out.tau[~wbc.locked]
         for foot, forces in out.forces.items():
             fid = wbc.sole_ids[foot]
-            jac = pin.getFrameJacobian(wbc.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             rot = data.oMf[fid].rotation
             for corner, f in zip(wbc.talos.foot.corners_sole, forces):
                 r = rot @ corner
@@ -126,13 +128,20 @@ def test_qp_solution_satisfies_the_rigid_body_dynamics(wbc):
                 assert fn >= -1e-6
                 assert np.linalg.norm(f - fn * rot[:, 2]) <= np.sqrt(2) * wbc.mu * fn + 1e-6  # in the pyramid
         assert set(out.forces) == set(stance)
-        np.testing.assert_allclose(m @ out.dv + h, generalized, atol=1e-4)
+        np.testing.assert_allclose(m @ dvr + h, generalized, atol=1e-4)
         assert np.all(np.abs(out.tau) <= wbc.tau_max + 1e-9)
+        # the locked joints: the full model's gravity torque, no acceleration, PD toward the posture
+        gravity = pin.computeGeneralizedGravity(wbc.model, wbc.model.createData(), q)[6:]
+        np.testing.assert_allclose(out.tau[wbc.locked], np.clip(gravity, -wbc.tau_max, wbc.tau_max)[wbc.locked], atol=1e-9)
+        assert np.all(out.dv[6:][wbc.locked] == 0.0) and wbc.locked.sum() == 18
+        position, velocity = wbc.joint_targets(q, v, out.dv, 0.002)
+        np.testing.assert_allclose(position[wbc.locked], wbc.q_posture[7:][wbc.locked])
+        assert np.all(velocity[wbc.locked] == 0.0) and np.all(wbc.joint_kp[wbc.locked] > 0)
         # stance feet do not accelerate (beyond the drift correction of their small velocity)
-        pin.forwardKinematics(wbc.model, data, q, v, out.dv)
+        pin.forwardKinematics(model, data, qr, vr, dvr)
         for foot in stance:
-            acc = pin.getFrameClassicalAcceleration(wbc.model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
-            vel = pin.getFrameVelocity(wbc.model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
+            acc = pin.getFrameClassicalAcceleration(model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
+            vel = pin.getFrameVelocity(model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
             np.testing.assert_allclose(acc, -wbc.kp["contact_kp"] * vel, atol=1e-5)
 
 

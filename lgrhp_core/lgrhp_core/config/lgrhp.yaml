@@ -83,6 +83,10 @@ controller:
     posture_kp: 20.0
     contact_kp: 10.0                   # drift correction of the stance feet
   joint_pd: {kp: 0.0, kd: 2.0}         # sent with the torques, applied by the simulator every step
+  # joints left out of the QP (locked at the posture in its model, 38 -> 20 DoF) and held by the
+  # simulator's PD with the full model's gravity torque as feed-forward: kp = 20 x effort limit
+  # [N m/rad] (the limit is reached 0.05 rad off the posture), kd = 0.05 s x kp
+  locked_joints: {prefixes: [arm_, gripper_, head_], kp_per_effort_limit: 20.0, kd_per_kp_s: 0.05}
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
   min_normal_force_n: 0.0
   swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing
