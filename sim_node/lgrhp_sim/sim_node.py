@@ -87,6 +87,8 @@ class CommandMapper:
             if missing:
                 raise CommandError(f"joint(s) {missing} have no command")
             self._names, self._perm = names, np.array([self.index[n] for n in names], dtype=int)
+            if np.array_equal(self._perm, np.arange(len(names))):
+                self._perm = slice(None)  # the simulator's own order (the controller's): no gather
         n = len(names)
         values = np.empty((len(self.FIELDS), n))
         for k, field in enumerate(self.FIELDS):
@@ -286,11 +288,11 @@ def make_sim_node():
                 if stamp_s < self.sim.time_s - 0.5 * self.sim.model.opt.timestep:
                     self.stale += 1
                     return
-                self.sim.set_command(*command)
+                self.sim.set_command(*command, checked=True)
                 self.start_clock()
                 self.advance(self.steps_per_period)
             else:
-                self.sim.set_command(*command)
+                self.sim.set_command(*command, checked=True)
                 if not self.started:
                     self.start_clock()
                     self.realtime_timer = self.create_timer(self.control_period_s, self.realtime_tick)

@@ -157,7 +157,7 @@ class TalosSim:
         self._mj.mj_step(self.model, self.data, nstep=int(n_steps))
 
     # --- command -----------------------------------------------------------------------
-    def set_command(self, effort_ff, position, velocity, kp, kd) -> None:
+    def set_command(self, effort_ff, position, velocity, kp, kd, checked: bool = False) -> None:
         """Hold the joint command until the next one: every step each joint gets
         tau = effort_ff + kp (position - q) + kd (velocity - q_dot), clipped to its effort limit.
 
@@ -167,8 +167,12 @@ class TalosSim:
         implicitly, so stiff damping on light links stays stable at 1 ms (the implicit step
         keeps using kd while a joint saturates: a saturated joint is damped slightly more than
         its clipped torque alone would). Raises ValueError
-        (and keeps the previous command) on a wrong length, a non-finite value or a negative gain.
+        (and keeps the previous command) on a wrong length, a non-finite value or a negative gain;
+        ``checked``: the caller has checked (float arrays of the right length, finite, gains >= 0).
         """
+        if checked:
+            self._apply(effort_ff, position, velocity, kp, kd)
+            return
         n = len(self.joint_names)
         try:
             values = np.array([effort_ff, position, velocity, kp, kd], dtype=float)
@@ -181,6 +185,9 @@ class TalosSim:
         ff, pos, vel, kp, kd = values
         if np.any(kp < 0) or np.any(kd < 0):
             raise ValueError("kp and kd must be >= 0")
+        self._apply(ff, pos, vel, kp, kd)
+
+    def _apply(self, ff, pos, vel, kp, kd) -> None:
         self.data.ctrl[self._act] = ff
         bias = self.model.actuator_biasprm
         bias[self._act, 0] = kp * pos + kd * vel
