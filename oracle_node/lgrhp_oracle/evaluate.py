@@ -131,7 +131,8 @@ def start_from_json(d: dict) -> CycleStart:
 
 
 def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) -> CycleStart | None:
-    """The ground truth's start of ``first_cycle`` (None when the ground truth fails before it)."""
+    """The ground truth's start of ``first_cycle`` (None when the ground truth fails before it);
+    ``ground_truth_to()`` gives the compiled 3-step-PH TO (built only when not cached)."""
     from lgrhp_planner.rhp import RhpLoop, initial_start
 
     if first_cycle == 0:
@@ -140,12 +141,63 @@ def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) ->
     if cache.exists():
         d = json.loads(cache.read_text())
         return start_from_json(d) if d else None
-    loop = RhpLoop(ground_truth_to.form, online=False, compiled=ground_truth_to)
+    compiled = ground_truth_to()
+    loop = RhpLoop(compiled.form, online=False, compiled=compiled)
     episode = loop.run_episode(terrain, max_cycles=first_cycle)
     start = None if episode.failed else RhpLoop.next_start(episode.starts[-1], episode.plans[-1])
     cache_dir.mkdir(parents=True, exist_ok=True)
     cache.write_text(json.dumps(start_to_json(start) if start else {}) + "\n")
     return start
+
+
+_COMPILED: dict = {}
+
+
+def _compiled(steps: int | None):
+    """TOs built once per process: LG-RHP (``None``) or the baseline with ``steps`` of PH."""
+    from lgrhp_planner.to.formulation import baseline, lgrhp
+
+    if steps not in _COMPILED:
+        _COMPILED[steps] = lgrhp().build() if steps is None else baseline(steps).build()
+    return _COMPILED[steps]
+
+
+def evaluate_terrain(task: tuple) -> dict:
+    """One terrain, both methods: ``task`` = (terrain as a dict, checkpoints dir, out dir,
+    max cycles). Returns the episodes per method, their table rows, or ``skipped``."""
+    import torch
+
+    from lgrhp_core.terrain import Terrain
+    from lgrhp_core.terrain_gen import episode_window
+    from lgrhp_oracle.model import load_oracle
+    from lgrhp_oracle.predict import oracle_provider
+    from lgrhp_planner.rhp import RhpLoop
+
+    torch.set_num_threads(1)
+    terrain_dict, checkpoints, out, max_cycles = task
+    terrain = Terrain.from_dict(terrain_dict)
+    family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
+    oracle = load_oracle(Path(checkpoints) / f"oracle_{family}.pt", family=family)
+    to_lg, base = _compiled(None), _compiled(1 if family == "CS1" else 2)
+    first, count = episode_window(terrain)
+    last = first + min(count, max_cycles)
+    start = window_start(terrain, first, Path(out) / "ground_truth", lambda: _compiled(3))
+    result = {"family": family, "terrain": terrain.name, "skipped": start is None, "episodes": {},
+              "episode_rows": [], "cycle_rows": []}
+    if start is None:
+        return result
+    for name, loop in (("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
+                       (f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base))):
+        ep = loop.run_episode(terrain, max_cycles=last, start=start)
+        result["episodes"][name] = ep
+        result["episode_rows"].append({"family": family, "terrain": terrain.name, "method": name, "first_cycle": first,
+                                       "cycles": len(ep.reports), "outcome": episode_outcome(ep),
+                                       "consecutive_online": consecutive_online(ep), "stop_reason": ep.stop_reason})
+        result["cycle_rows"] += [{"family": family, "terrain": terrain.name, "method": name, "cycle": r.cycle,
+                                  "status": STATUS_NAMES[r.status], "time_budget_s": r.time_budget_s,
+                                  "oracle_time_s": r.oracle_time_s, "solve_time_s": r.solve_time_s,
+                                  "total_time_s": r.total_time_s, "iterations": r.iterations} for r in ep.reports]
+    return result
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -200,17 +252,15 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import torch
+    import os
+
     from tqdm import tqdm
 
     from lgrhp_core.terrain import Terrain
-    from lgrhp_core.terrain_gen import episode_window, generate_terrain
+    from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_oracle.datagen import is_test_seed
-    from lgrhp_oracle.model import load_oracle
-    from lgrhp_oracle.predict import oracle_provider
+    from lgrhp_oracle.executors import LocalPoolExecutor
     from lgrhp_oracle.train import CHECKPOINT_DIR
-    from lgrhp_planner.rhp import RhpLoop
-    from lgrhp_planner.to.formulation import baseline, lgrhp
 
     parser = argparse.ArgumentParser(prog="./lgrhp evaluate", description=__doc__.split("\n\n")[0])
     parser.add_argument("terrains", nargs="*", type=Path, help="terrain files (default: the held-out seeds)")
@@ -221,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--out", type=Path, default=EVALUATION_DIR)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="terrains evaluated in parallel")
     parser.add_argument("--merge", action="store_true", help="keep the other families' results already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
@@ -229,7 +280,6 @@ def main(argv: list[str] | None = None) -> int:
             rows = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in csv.DictReader(f)]
         plot(args.out, rows, json.loads((args.out / "results.json").read_text())["results"])
         return 0
-    torch.set_num_threads(1)
     if args.terrains:
         terrains = [Terrain.load(p) for p in args.terrains]
     else:
@@ -239,36 +289,24 @@ def main(argv: list[str] | None = None) -> int:
                 seeds = [s for s in range(n) if is_test_seed(s)]
                 terrains += [generate_terrain(family, s) for s in (seeds[: args.limit] if args.limit else seeds)]
     args.out.mkdir(parents=True, exist_ok=True)
-    to_lg, compiled = lgrhp().build(), {}
-
-    def baseline_to(steps: int):
-        if steps not in compiled:
-            compiled[steps] = baseline(steps).build()
-        return compiled[steps]
-
+    tasks = [(t.to_dict(), str(args.checkpoints), str(args.out), args.max_cycles) for t in terrains]
+    # per terrain, in the given order (the tables do not depend on which worker finished first)
+    by_name = {}
+    with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
+        for result in LocalPoolExecutor(args.workers, spawn=True).map_unordered(evaluate_terrain, tasks):
+            by_name[result["terrain"]] = result
+            bar.update(1)
     episodes: dict = {}
     cycle_rows, episode_rows, skipped = [], [], []
-    for terrain in tqdm(terrains, desc="terrains", unit="terrain"):
-        family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
-        oracle = load_oracle(args.checkpoints / f"oracle_{family}.pt", family=family)
-        base = baseline_to(1 if family == "CS1" else 2)
-        first, count = episode_window(terrain)
-        last = first + min(count, args.max_cycles)
-        start = window_start(terrain, first, args.out / "ground_truth", baseline_to(3))
-        if start is None:
+    for terrain in terrains:
+        result = by_name[terrain.name]
+        if result["skipped"]:
             skipped.append(terrain.name)
             continue
-        for name, loop in (("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
-                           (f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base))):
-            ep = loop.run_episode(terrain, max_cycles=last, start=start)
-            episodes.setdefault(f"{family}/{name}", []).append(ep)
-            episode_rows.append({"family": family, "terrain": terrain.name, "method": name, "first_cycle": first,
-                                 "cycles": len(ep.reports), "outcome": episode_outcome(ep),
-                                 "consecutive_online": consecutive_online(ep), "stop_reason": ep.stop_reason})
-            cycle_rows += [{"family": family, "terrain": terrain.name, "method": name, "cycle": r.cycle,
-                            "status": STATUS_NAMES[r.status], "time_budget_s": r.time_budget_s,
-                            "oracle_time_s": r.oracle_time_s, "solve_time_s": r.solve_time_s,
-                            "total_time_s": r.total_time_s, "iterations": r.iterations} for r in ep.reports]
+        for name, ep in result["episodes"].items():
+            episodes.setdefault(f"{result['family']}/{name}", []).append(ep)
+        episode_rows += result["episode_rows"]
+        cycle_rows += result["cycle_rows"]
     results = {key: summarize(eps) for key, eps in sorted(episodes.items())}
     command = "./lgrhp evaluate " + " ".join(argv or [])
     if args.merge and (args.out / "results.json").exists():

@@ -80,3 +80,25 @@ def test_tiny_incremental_run(tmp_path):
     for p in rollouts:
         r = json.loads(p.read_text())
         assert r["cycles"] >= 1 and r["window"][1] == 6
+
+
+def test_tiny_evaluation_run(tmp_path):
+    """Two held-out CS1 terrains, two cycles each, on two workers: every table and file written."""
+    import csv
+
+    from lgrhp_oracle.evaluate import main
+
+    assert main(["--families", "CS1", "--limit", "2", "--max-cycles", "2", "--workers", "2", "--out", str(tmp_path)]) == 0
+    results = json.loads((tmp_path / "results.json").read_text())["results"]
+    assert set(results) == {"CS1/LG-RHP", "CS1/baseline 1-step PH"}
+    for summary in results.values():
+        assert summary["episodes"] == 2 and 1 <= summary["cycles"] <= 4
+        assert abs(summary["online_rate"] + summary["timeout_rate"] + summary["fail_rate"] - 1.0) < 1e-9
+    with open(tmp_path / "episodes.csv") as f:
+        episodes = list(csv.DictReader(f))
+    # in the held-out order whichever worker finished first: seeds 4 and 9, each method once
+    assert [(e["terrain"], e["method"]) for e in episodes] == [
+        ("CS1_00004", "LG-RHP"), ("CS1_00004", "baseline 1-step PH"),
+        ("CS1_00009", "LG-RHP"), ("CS1_00009", "baseline 1-step PH")]
+    for name in ("tables.md", "cycles.csv", "compute_vs_budget.png", "success_rates.png"):
+        assert (tmp_path / name).stat().st_size > 0
