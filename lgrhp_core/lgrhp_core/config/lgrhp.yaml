@@ -45,7 +45,11 @@ planner:
     linear_solver: mumps
     mumps_pivot_order: 0               # AMD: about 1.7x faster than the default ordering on these KKT systems
     tol: 1.0e-6
-    max_iter: 3000
+    max_iter: 3000                     # the baseline's TOs (converged held-out cycles: <= 227 iterations)
+    # LG-RHP's one-step TO: its converged held-out cycles took <= 62 iterations (640 cycles); a
+    # cycle still unconverged at 200 is FAILED then instead of after the 250-1150 iterations
+    # (3-8 s) Ipopt needs to prove it infeasible
+    lgrhp_max_iter: 200
     wall_time_cap_s: 30.0              # a hard stop (> 10x any budget): a cycle not converged by then is FAILED
 
 sim:

@@ -154,7 +154,8 @@ class CompiledTO:
                 "ipopt": {
                     "print_level": 0, "sb": "yes",
                     "linear_solver": self.form.linear_solver,
-                    "tol": float(ic["tol"]), "max_iter": int(ic["max_iter"]),
+                    "tol": float(ic["tol"]),
+                    "max_iter": int(ic["lgrhp_max_iter"] if self.form.terminal == "local_objective" else ic["max_iter"]),
                     "max_wall_time": float(ic["wall_time_cap_s"]),
                     "mu_strategy": "adaptive",
                     **({"mumps_pivot_order": int(ic["mumps_pivot_order"])} if self.form.linear_solver == "mumps" else {}),
