@@ -45,10 +45,10 @@ def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     terrain_pub = rcl_node.create_publisher(TerrainMsg, "/lgrhp/terrain", latched)
     start_pub = rcl_node.create_publisher(CycleStart, "/lgrhp/cycle_start", 10)
-    assert _spin_until(rcl_node, lambda: start_pub.get_subscription_count() > 0 and terrain_pub.get_subscription_count() > 0, 60)
     terrain = generate_terrain("CS1", 4)
-    terrain_pub.publish(terrain_to_msg(terrain))
-    time.sleep(2.0)  # the node loads the checkpoint for the terrain
+    terrain_pub.publish(terrain_to_msg(terrain))  # latched: the node gets it whenever it comes up
+    # the node listens to cycle starts only once its oracle is loaded and warmed up for the terrain
+    assert _spin_until(rcl_node, lambda: start_pub.get_subscription_count() > 0, 60), oracle.log_path.read_text()
 
     start = initial_start(terrain)
     start.cycle = 3

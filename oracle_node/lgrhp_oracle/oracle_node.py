@@ -2,7 +2,8 @@
 
 It loads the checkpoint of the terrain's family when a terrain arrives (parameter
 ``checkpoint_dir``, default the committed ``oracle_node/data/checkpoints``, or an explicit
-``checkpoint`` file). Bad input (NaN state, unknown surface, no terrain or checkpoint yet)
+``checkpoint`` file) and warms it up on the terrain's start state; only then does it subscribe
+to the cycle starts, so a planner that waits for a listener knows the oracle is ready. Bad input (NaN state, unknown surface, no terrain or checkpoint yet)
 is logged and gets no objective; the node keeps running.
 """
 from __future__ import annotations
@@ -22,6 +23,7 @@ def make_oracle_node():
     from lgrhp_oracle.model import CheckpointError, load_oracle
     from lgrhp_oracle.predict import predict_objective
     from lgrhp_oracle.train import CHECKPOINT_DIR
+    from lgrhp_planner.rhp import initial_start
 
     torch.set_num_threads(1)  # shares the cores with the solver and the simulator
 
@@ -33,7 +35,9 @@ def make_oracle_node():
             self.terrain, self.oracle = None, None
             latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self.create_subscription(TerrainMsg, "/lgrhp/terrain", self._on_terrain, latched)
-            self.create_subscription(CycleStart, "/lgrhp/cycle_start", self._on_start, 10)
+            # the cycle starts are subscribed once an oracle is loaded and warmed up: the planner
+            # (LG-RHP) starts its first cycle's clock only when the oracle listens
+            self.start_sub = None
             self.pub = self.create_publisher(LocalObjective, "/lgrhp/local_objective", 10)
             self.get_logger().info("waiting for a terrain")
 
@@ -52,6 +56,12 @@ def make_oracle_node():
                 self.oracle = None
                 return
             self.terrain = terrain
+            try:  # torch's first forward pass is slow: not on the first cycle's clock
+                predict_objective(self.oracle, terrain, initial_start(terrain))
+            except ValueError as exc:
+                self.get_logger().warning(f"warm-up on the terrain's start state: {exc}")
+            if self.start_sub is None:
+                self.start_sub = self.create_subscription(CycleStart, "/lgrhp/cycle_start", self._on_start, 10)
             self.get_logger().info(f"terrain {terrain.name}: using {path.name} ({self.oracle.metadata.get('family')})")
 
         def _on_start(self, msg) -> None:
