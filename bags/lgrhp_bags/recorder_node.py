@@ -33,6 +33,7 @@ def qos_yaml(profile) -> str:
 
 
 def make_recorder():
+    from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -84,8 +85,11 @@ def make_recorder():
                 if qos is None:
                     continue  # only subscribers so far: wait for a publisher to learn its QoS
                 self.writer.add_topic(topic, type_name, qos_yaml(qos), definition)
+                # without QoS event handlers: the QoS is the publishers' own, and each handler is
+                # one more waitable per wake-up at ~1700 messages/s
                 self._subs[topic] = self.create_subscription(
-                    cls, topic, lambda data, t=topic: self.writer.write(t, data), qos, raw=True)
+                    cls, topic, lambda data, t=topic: self.writer.write(t, data), qos, raw=True,
+                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
                 self.get_logger().info(f"recording {topic} [{type_name}]")
 
         def close(self) -> None:

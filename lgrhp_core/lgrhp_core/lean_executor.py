@@ -35,7 +35,10 @@ class LeanExecutor:
         if services or clients:
             raise ValueError(f"LeanExecutor spins no services or clients (node '{node.get_name()}' has "
                              f"{len(services)} services, {len(clients)} clients)")
+        from rclpy.executors import ExternalShutdownException
+
         self._rclpy = rclpy_implementation
+        self._shutdown_exception = ExternalShutdownException
         _MESSAGE_ONLY = Subscription.CallbackType.MessageOnly
         self.node = node
         self.context = node.context
@@ -58,45 +61,47 @@ class LeanExecutor:
                                              self.context.handle)
         self._subs, self._timers, self._guards, self._waitables = entities
         self._signature = tuple(len(e) for e in entities)
+        # handles looked up once (each .handle is a property call)
+        self._sub_handles = [sub.handle for sub in subs]
+        self._timer_handles = [tmr.handle for tmr in timers]
+        self._guard_handles = [gc.handle for gc in guards] + [self._sigint_gc.handle]
+        self._subs_by_pointer = {h.pointer: (h, sub) for h, sub in zip(self._sub_handles, subs)}
 
     def spin_once(self, timeout_s: float = WAIT_TIMEOUT_S) -> None:
         """Wait up to ``timeout_s`` for work and run every callback that is ready."""
-        from rclpy.executors import ExternalShutdownException
-
         entities = self._entities()
         if self._signature is None or tuple(len(e) for e in entities) != self._signature \
                 or entities[:2] != (self._subs, self._timers):
             self._build(entities)
         ws = self._wait_set
         ws.clear_entities()
-        for sub in self._subs:
-            ws.add_subscription(sub.handle)
-        for tmr in self._timers:
-            ws.add_timer(tmr.handle)
-        for gc in self._guards:
-            ws.add_guard_condition(gc.handle)
-        ws.add_guard_condition(self._sigint_gc.handle)
+        for h in self._sub_handles:
+            ws.add_subscription(h)
+        for h in self._timer_handles:
+            ws.add_timer(h)
+        for h in self._guard_handles:
+            ws.add_guard_condition(h)
         for w in self._waitables:
             w.add_to_wait_set(ws)
         ws.wait(int(timeout_s * 1e9))
         if not self.context.ok():
-            raise ExternalShutdownException()
+            raise self._shutdown_exception()
         ready_timers = ws.get_ready_entities("timer")
         ready_subs = ws.get_ready_entities("subscription")
         ready_guards = ws.get_ready_entities("guard_condition")
-        ready_waitables = [w for w in self._waitables if w.is_ready(ws)]
+        ready_waitables = [w for w in self._waitables if w.is_ready(ws)] if self._waitables else ()
         if ready_timers:
             for tmr in self._timers:
                 # a cancelled timer can still be reported ready by rcl: ask the timer itself
                 if tmr.handle.pointer in ready_timers and tmr.handle.is_timer_ready():
                     tmr.handle.call_timer()
                     tmr.callback()
-        if ready_subs:
-            for sub in self._subs:
-                if sub.handle.pointer in ready_subs:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    if taken is not None:
-                        sub.callback(*(taken[:1] if sub._callback_type is _MESSAGE_ONLY else taken))
+        for pointer in ready_subs:
+            handle, sub = self._subs_by_pointer[pointer]
+            message_only = sub._callback_type is _MESSAGE_ONLY
+            # every message queued so far: a busy subscriber (the recorder) needs fewer waits
+            while (taken := handle.take_message(sub.msg_type, sub.raw)) is not None:
+                sub.callback(taken[0]) if message_only else sub.callback(*taken)
         if ready_guards:
             for gc in self._guards:
                 if gc.handle.pointer in ready_guards and gc.callback is not None:
