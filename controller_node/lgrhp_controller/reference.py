@@ -114,7 +114,7 @@ class SwingTrajectory:
         acc[2] = height * ddr / T**2
         rot = self.rot0 @ pin.exp3(b * self.omega_local)
         omega_w = self.rot0 @ self.omega_local  # constant axis: world angular velocity along it
-        return pos, rot, np.r_[vel, db / T * omega_w], np.r_[acc, ddb / T**2 * omega_w]
+        return pos, rot, np.concatenate((vel, db / T * omega_w)), np.concatenate((acc, ddb / T**2 * omega_w))
 
 
 def footprint_path(p0: np.ndarray, p1: np.ndarray, half_size_m: tuple[float, float], samples: int = 21) -> np.ndarray:
@@ -160,6 +160,10 @@ class PlanReference:
         ground = terrain.max_height_m(footprint_path(p0, land_pos, foot_half_size_m)) if terrain is not None else -np.inf
         self.swing = SwingTrajectory(p0, r0, land_pos - landing_depth_m * land_rot[:, 2], land_rot, t_lift, t_land,
                                      clearance_m, ground + sole_height_m)
+        # per knot interval: total force and its moment about the world origin, so that the rate
+        # of angular momentum about the CoM c is moment - c x force (no per-tick (8, 3) products)
+        self._force_sum = plan.contact_force_w.sum(axis=1)  # (K, 3)
+        self._moment_sum = np.cross(plan.contact_pos_w, plan.contact_force_w).sum(axis=1)  # (K, 3)
 
     @property
     def end_time_s(self) -> float:
@@ -168,7 +172,7 @@ class PlanReference:
     def _knot_interval(self, tau: float) -> tuple[int, float, float]:
         """(interval k, its start time, its length) holding time tau since the plan start."""
         times = self.plan.knot_times_s
-        k = int(np.clip(np.searchsorted(times, tau, side="right") - 1, 0, self.end_knot - 1))
+        k = min(max(int(np.searchsorted(times, tau, side="right")) - 1, 0), self.end_knot - 1)
         return k, float(times[k]), float(times[k + 1] - times[k])
 
     def at(self, t: float) -> CentroidalReference:
@@ -184,9 +188,11 @@ class PlanReference:
         dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
         com_vel = (dh00 * c0 + dh10 * dt * v0 + dh01 * c1 + dh11 * dt * v1) / dt
         forces = plan.contact_force_w[k]  # (8, 3) over interval k
-        pts = plan.contact_pos_w[k]
-        com_acc = forces.sum(axis=0) / self.mass + self.gravity
-        ang_rate = np.cross(pts - com, forces).sum(axis=0)
+        f = self._force_sum[k]
+        com_acc = f / self.mass + self.gravity
+        # sum_i (p_i - c) x f_i = sum_i p_i x f_i - c x sum_i f_i
+        ang_rate = self._moment_sum[k] - np.array([com[1] * f[2] - com[2] * f[1], com[2] * f[0] - com[0] * f[2],
+                                                   com[0] * f[1] - com[1] * f[0]])
         ang = (1 - s) * plan.ang_mom_w[k] + s * plan.ang_mom_w[k + 1]
         return CentroidalReference(com, com_vel, com_acc, ang, ang_rate, self._feet(t, tau, forces), self.cycle)
 

@@ -72,6 +72,9 @@ def test_plan_reference_follows_the_plan(flat_plan, wbc):
     np.testing.assert_allclose(r.com_acc_w, plan.contact_force_w[k].sum(0) / plan.mass_kg + [0, 0, -9.81], atol=1e-9)
     dt = plan.knot_times_s[k + 1] - plan.knot_times_s[k]
     np.testing.assert_allclose(plan.com_vel_w[k] + dt * r.com_acc_w, plan.com_vel_w[k + 1], atol=1e-6)
+    # the angular momentum rate is the plan's contact forces' moment about the reference CoM
+    moment = np.cross(plan.contact_pos_w[k] - r.com_pos_w, plan.contact_force_w[k]).sum(0)
+    np.testing.assert_allclose(r.ang_mom_rate_w, moment, rtol=1e-9, atol=1e-9)
     # contact schedule: swing foot free during the swing phase, force bound ramps around it
     t_lift = 10.0 + plan.phase_durations_s[0]
     t_land = t_lift + plan.phase_durations_s[1]
