@@ -10,7 +10,9 @@ is logged and ignored (the plans already queued are kept).
 Parameters: ``mode`` ('synchronized' | 'realtime': see lgrhp_controller.tracking),
 ``expected_cycles`` (0: unknown; else the node exits 0 once that many steps are walked and
 the robot stood ``final_stand_s`` more), ``settle_s`` (0.5: stand this long before the first
-step), ``tracking_error_period_s`` (0.01), ``fall_com_error_m`` (0.2: a CoM this far from the
+step), ``tracking_error_period_s`` (0.01), ``command_latency_periods`` (the config's: the command
+answering the state at t is for t + this many control periods, so that in synchronized mode
+the controller computes while the simulator steps), ``fall_com_error_m`` (0.2: a CoM this far from the
 plan means the robot fell; the node logs it and exits 0, ending a graph run).
 """
 from __future__ import annotations
@@ -70,7 +72,13 @@ def make_controller():
             self.compute_s, self.ticks = 0.0, 0
             self.fallen_logged = False
             self.fall_com_error_m = float(self.declare_parameter("fall_com_error_m", 0.2).value)
-            self.waiting_state = None
+            self.waiting_states = []  # synchronized: states held at a step boundary until the next plan
+            # commands are for the state's time plus this many control periods: the controller
+            # computes while the synchronized simulator steps (the two run in parallel)
+            self.latency_periods = int(self.declare_parameter(
+                "command_latency_periods", int(self.wbc.cfg["command_latency_periods"])).value)
+            self.period_s = float(self.wbc.cfg["control_period_s"])
+            self.period_ns = int(round(self.period_s * 1e9))
             self.last_tau = np.zeros(self.wbc.na)
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
             quiet = PublisherEventCallbacks(use_default_callbacks=False)
@@ -105,9 +113,7 @@ def make_controller():
                 self.get_logger().error(f"rejected the plan of cycle {msg.cycle}: {exc}; the previous plans are kept")
                 return
             self.schedule.add_plan(plan, int(msg.cycle))
-            if self.waiting_state is not None:  # the synchronized simulator waits for this plan
-                state, self.waiting_state = self.waiting_state, None
-                self.tick(state)
+            self._release_waiting()  # the synchronized simulator waits for this plan
 
         def on_report(self, msg) -> None:
             if msg.status == self._failed:
@@ -115,9 +121,18 @@ def make_controller():
                 self.schedule.no_more_plans = True
             if self.expected_cycles and msg.cycle + 1 >= self.expected_cycles:
                 self.schedule.no_more_plans = True
-            if self.schedule.no_more_plans and self.waiting_state is not None:
-                state, self.waiting_state = self.waiting_state, None  # stop waiting: stand
+            if self.schedule.no_more_plans:
+                self._release_waiting()  # stop waiting: stand
+
+        def _release_waiting(self) -> None:
+            """Answer the states held at a step boundary, in order (with a command latency the
+            simulator sends one more state after the one it waits on)."""
+            states, self.waiting_states = self.waiting_states, []
+            for i, state in enumerate(states):
                 self.tick(state)
+                if self.waiting_states:  # still no plan: keep this one and the later ones
+                    self.waiting_states += states[i + 1:]
+                    return
 
         # -- state -> command --------------------------------------------------------------
         def _read_state(self, msg) -> bool:
@@ -151,7 +166,7 @@ def make_controller():
             soles, com = wbc.update_state(self.q, self.v)  # one pass of kinematics for both
             ref = self.schedule.reference(t, soles, com)
             if ref is None:
-                self.waiting_state = state  # synchronized: the simulator waits for us, we for the plan
+                self.waiting_states.append(state)  # synchronized: the simulator waits for us, we for the plan
                 return
             try:
                 out = wbc.compute(self.q, self.v, ref, state_updated=True)
@@ -167,13 +182,18 @@ def make_controller():
                     self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {np.linalg.norm(out.com_w - ref.com_pos_w):.2f} m "
                                             f"from the plan); stopping")
                     raise SystemExit(0)
-            dt = float(wbc.cfg["control_period_s"])
             cmd = self.cmd
-            cmd.header.stamp = state.header.stamp
             cmd.effort_ff = tau.tolist()
-            position, velocity = wbc.joint_targets(self.q, self.v, dv, dt)
+            # PD targets where this state's acceleration leads by the end of the period the command is for
+            position, velocity = wbc.joint_targets(self.q, self.v, dv, (1 + self.latency_periods) * self.period_s)
             cmd.position, cmd.velocity = position.tolist(), velocity.tolist()
-            self.pub_cmd.publish(cmd)
+            stamp_ns = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
+            # the first state also gets the commands for the periods before the latency is filled
+            first = self.latency_periods if self.ticks == 0 else 0
+            for ahead in range(self.latency_periods - first, self.latency_periods + 1):
+                cmd_ns = stamp_ns + ahead * self.period_ns
+                cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(cmd_ns, 1_000_000_000)
+                self.pub_cmd.publish(cmd)
             compute_s = time.perf_counter() - t0
             self.compute_s += compute_s
             self.ticks += 1

@@ -18,6 +18,9 @@ from __future__ import annotations
 
 _MESSAGE_ONLY = None  # rclpy's Subscription.CallbackType.MessageOnly, set on first use
 
+#: at most this many messages of one subscription are taken per wake-up
+MAX_TAKEN = 20
+
 #: how long one wait may block before the shutdown flag is looked at again [s]
 WAIT_TIMEOUT_S = 0.1
 
@@ -99,8 +102,12 @@ class LeanExecutor:
         for pointer in ready_subs:
             handle, sub = self._subs_by_pointer[pointer]
             message_only = sub._callback_type is _MESSAGE_ONLY
-            # every message queued so far: a busy subscriber (the recorder) needs fewer waits
-            while (taken := handle.take_message(sub.msg_type, sub.raw)) is not None:
+            # up to MAX_TAKEN queued messages: a busy subscriber (the recorder) needs fewer waits,
+            # and its timers still run when messages come faster than it takes them
+            for _ in range(MAX_TAKEN):
+                taken = handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
                 sub.callback(taken[0]) if message_only else sub.callback(*taken)
         if ready_guards:
             for gc in self._guards:

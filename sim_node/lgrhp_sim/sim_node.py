@@ -29,20 +29,25 @@ ignored; the previous command stays.
 Parameters:
 
 - ``mode``: ``synchronized`` (default; deterministic: after publishing the state at t the
-  simulator steps only once a command stamped >= t has arrived; older commands are dropped)
-  or ``realtime`` (paced to the wall clock, always using the latest command). In both modes
-  the simulation starts with the first command; until then the start state is republished
-  every ``republish_period_s`` (so late subscribers get it too).
+  simulator steps only once the command stamped t has arrived; older commands are dropped)
+  or ``realtime`` (paced to the wall clock, always using the latest command). A synchronized
+  command stamped for a later tick is held until the simulation reaches that tick (a controller
+  with a command latency sends one period ahead, so that it computes while the simulator
+  steps). In both modes the simulation starts with the first command; until then the start
+  state is republished every ``republish_period_s`` (so late subscribers get it too).
 - ``control_period_s`` (0.002): the state is published, and commands are taken, every period
   (a whole number of ``sim.timestep_s`` steps).
 - ``duration_s`` (0 = forever): the node exits (code 0) after this much simulated time.
 - ``terrain_file`` (''), ``rtf_log_period_s`` (5.0), ``republish_period_s`` (0.5),
+  ``wait_for_recorder_s`` (0: do not wait; else the start state is first published once a
+  node named ``recorder`` subscribes to every topic of the simulator, or after this long),
   ``auxiliary_period_s`` (0.01: ``/clock``, joint states, base state and foot wrenches are
   published at this period, ``/lgrhp/robot_state`` every control period).
 """
 from __future__ import annotations
 
 import array
+import collections
 import sys
 import time
 
@@ -153,6 +158,7 @@ def make_sim_node():
             self.fall_logged = False
             self.malformed = 0
             self.stale = 0
+            self.ahead = collections.deque()  # synchronized: (stamp, command) for later ticks, in order
             reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
             def publisher(msg_type, topic):
@@ -172,6 +178,11 @@ def make_sim_node():
                           "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
             self._time_msg = Time
             self._feet = (LEFT, RIGHT)
+            self.republish_timer = self.create_timer(republish_period_s, self.republish_until_started)
+            # the first state (which starts the controller, hence the run) waits for the recorder
+            self.wait_for_recorder_s = float(self.declare_parameter("wait_for_recorder_s", 0.0).value)
+            self.announced = False
+            self.wait_timer = self.create_timer(0.05, self.announce_when_recorded) if self.wait_for_recorder_s > 0 else None
             if terrain_file:
                 try:
                     self.build(Terrain.load(terrain_file))
@@ -183,7 +194,6 @@ def make_sim_node():
                                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
                 self.create_subscription(TerrainMsg, TERRAIN_TOPIC, self.on_terrain, latched)
                 self.get_logger().info(f"waiting for the terrain on {TERRAIN_TOPIC}")
-            self.republish_timer = self.create_timer(republish_period_s, self.republish_until_started)
             self.realtime_timer = None
 
         # --- set-up ------------------------------------------------------------------------
@@ -217,6 +227,27 @@ def make_sim_node():
                 f"MuJoCo Talos on terrain {terrain.name or '(unnamed)'} ({len(terrain.surfaces)} surfaces) "
                 f"built in {time.perf_counter() - t0:.2f} s; mode {self.mode}, control period "
                 f"{self.control_period_s * 1e3:.1f} ms ({self.steps_per_period} steps); waiting for the first command")
+            self.built_at = time.monotonic()
+            self.announce_when_recorded()
+
+        def recorder_listens(self) -> bool:
+            """A node named 'recorder' subscribes to every topic the simulator publishes, and to the commands."""
+            topics = [pub.topic_name for pub in (self.pub_state, self.pub_joints, self.pub_base, self.pub_clock,
+                                                 *self.pub_wrench.values())] + [COMMAND_TOPIC]
+            return all(any(info.node_name == "recorder" for info in self.get_subscriptions_info_by_topic(t)) for t in topics)
+
+        def announce_when_recorded(self) -> None:
+            """Publish the start state once the recorder listens (or wait_for_recorder_s passed):
+            DDS discovery can take seconds, and the run must be recorded from its first tick."""
+            if self.sim is None or self.announced:
+                return
+            if self.wait_for_recorder_s > 0 and not self.recorder_listens():
+                if time.monotonic() - self.built_at < self.wait_for_recorder_s:
+                    return
+                self.get_logger().warning(f"no recorder on the state topics after {self.wait_for_recorder_s:.1f} s: starting anyway")
+            self.announced = True
+            if self.wait_timer is not None:
+                self.wait_timer.cancel()
             self.publish_state()
 
         # --- state out ---------------------------------------------------------------------
@@ -268,7 +299,7 @@ def make_sim_node():
                 self.pub_wrench[foot].publish(ws)
 
         def republish_until_started(self) -> None:
-            if self.sim is not None and not self.started:
+            if self.sim is not None and self.announced and not self.started:
                 self.next_auxiliary_s = -1.0  # every topic, for late subscribers
                 self.publish_state()
 
@@ -285,12 +316,25 @@ def make_sim_node():
             stamp_s = stamp_to_s(msg.header.stamp)
             if self.mode == "synchronized":
                 # half a step of slack: stamps are rounded to nanoseconds
-                if stamp_s < self.sim.time_s - 0.5 * self.sim.model.opt.timestep:
+                slack = 0.5 * self.sim.model.opt.timestep
+                if stamp_s < self.sim.time_s - slack:
                     self.stale += 1
+                    return
+                if stamp_s > self.sim.time_s + slack:
+                    # for a later tick (a controller with a command latency sends ahead): held
+                    # until the simulation gets there
+                    self.ahead.append((stamp_s, command))
                     return
                 self.sim.set_command(*command, checked=True)
                 self.start_clock()
                 self.advance(self.steps_per_period)
+                while self.ahead and self.ahead[0][0] <= self.sim.time_s + slack:
+                    stamp_s, command = self.ahead.popleft()
+                    if stamp_s < self.sim.time_s - slack:
+                        self.stale += 1
+                        continue
+                    self.sim.set_command(*command, checked=True)
+                    self.advance(self.steps_per_period)
             else:
                 self.sim.set_command(*command, checked=True)
                 if not self.started:

@@ -76,6 +76,9 @@ sim:
 
 controller:
   control_period_s: 0.002              # one QP every 2 ms of simulated time (500 Hz)
+  # the command computed from the state at t is applied from t + 1 period (2 ms of actuation
+  # latency, as on the robot): the synchronized simulator steps while the controller computes
+  command_latency_periods: 1
   # task weights of the inverse-dynamics QP (dimensionless, relative)
   weights: {momentum_linear: 100.0, momentum_angular: 0.005, swing_foot: 1.0, base_orientation: 0.5,
             posture_legs: 1.0e-3, posture_upper_body: 0.1, force_reference: 1.0e-5, acceleration_regularisation: 1.0e-6}

@@ -36,7 +36,7 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
         planner["exit_when_done"] = "true"  # planning only: the planner ends the run
         nodes["planner"] = f"lgrhp-planner {ros_args(planner)}"
     else:
-        nodes["sim"] = f"lgrhp-sim {ros_args({'mode': args.sim_mode})}"
+        nodes["sim"] = f"lgrhp-sim {ros_args({'mode': args.sim_mode, 'wait_for_recorder_s': 20.0})}"
         nodes["controller"] = f"lgrhp-controller {ros_args({'mode': args.sim_mode, 'expected_cycles': cycles})}"
     return nodes, cycles
 
