@@ -68,7 +68,7 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     assert not info.truncated
     assert info.topics["/lgrhp/plan"].count == 3 and info.topics["/lgrhp/cycle_report"].count == 3
     assert info.topics["/lgrhp/robot_state"].count > 1000  # every 2 ms
-    assert info.topics["/lgrhp/joint_states"].count > 200   # every 10 ms
+    assert info.topics["/lgrhp/joint_states"].count > 100   # every 20 ms
     summary = tracking_summary(bag)
     assert summary["steps_walked"] == 3 and not summary["fell"], summary
     assert summary["com_rms_m"] < 0.03

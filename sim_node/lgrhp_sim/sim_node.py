@@ -41,7 +41,7 @@ Parameters:
 - ``terrain_file`` (''), ``rtf_log_period_s`` (5.0), ``republish_period_s`` (0.5),
   ``wait_for_recorder_s`` (0: do not wait; else the start state is first published once a
   node named ``recorder`` subscribes to every topic of the simulator, or after this long),
-  ``auxiliary_period_s`` (0.01: ``/clock``, joint states, base state and foot wrenches are
+  ``auxiliary_period_s`` (0.02: ``/clock``, joint states, base state and foot wrenches are
   published at this period, ``/lgrhp/robot_state`` every control period).
 """
 from __future__ import annotations
@@ -140,7 +140,7 @@ def make_sim_node():
             self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
             terrain_file = self.declare_parameter("terrain_file", "").value
             self.rtf_log_period_s = float(self.declare_parameter("rtf_log_period_s", 5.0).value)
-            self.auxiliary_period_s = float(self.declare_parameter("auxiliary_period_s", 0.01).value)
+            self.auxiliary_period_s = float(self.declare_parameter("auxiliary_period_s", 0.02).value)
             self.next_auxiliary_s = -1.0
             republish_period_s = float(self.declare_parameter("republish_period_s", 0.5).value)
             if self.mode not in MODES:
