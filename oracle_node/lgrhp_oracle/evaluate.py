@@ -252,8 +252,6 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import os
-
     from tqdm import tqdm
 
     from lgrhp_core.terrain import Terrain
@@ -271,7 +269,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--out", type=Path, default=EVALUATION_DIR)
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="terrains evaluated in parallel")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="terrains evaluated in parallel (the committed tables use 1: two workers on 2 cores "
+                             "finish twice as fast but measured ~20%% longer solve times)")
     parser.add_argument("--merge", action="store_true", help="keep the other families' results already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
