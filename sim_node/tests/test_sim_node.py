@@ -95,6 +95,15 @@ def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
     assert np.allclose(stamps(), [0.0, 0.002, 0.004, 0.006])
     latest = max(states, key=lambda m: m.header.stamp.nanosec)
     assert np.abs(np.array(latest.joint_effort)).max() > 0.0     # torques are applied and reported
+    # a command for a later tick is held until the simulation gets there (a controller with a
+    # command latency sends ahead), then applied in turn
+    pub.publish(command(0.008))
+    spin_for(0.4)
+    assert np.allclose(stamps(), [0.0, 0.002, 0.004, 0.006])   # still waits for the command of 0.006
+    pub.publish(command(0.006))
+    spin_until(lambda: stamps()[-1] >= 0.010 - 1e-9, 10.0, "the held command applied after the missing one")
+    spin_for(0.3)
+    assert np.allclose(stamps(), [0.0, 0.002, 0.004, 0.006, 0.008, 0.010])
 
     assert processes.stop(proc) == 0
     log = proc.log_path.read_text()
