@@ -1,9 +1,10 @@
 """The controller node (``lgrhp-controller``): a thin rclpy shell around the inverse-dynamics QP.
 
-Subscribes ``/lgrhp/robot_state`` (the simulator's state, lgrhp_msgs/RobotState), ``/lgrhp/plan`` (centroidal plans, queued by cycle) and ``/lgrhp/cycle_report``
-(a FAILED cycle means no more plans) and the latched ``/lgrhp/terrain`` (swings clear the
-ground under their path). For every state it publishes ``/lgrhp/joint_command``
-stamped with the state's time (torques + the joint PD of the config), and every
+Subscribes ``/lgrhp/robot_state`` (the simulator's state, lgrhp_msgs/RobotState),
+``/lgrhp/plan`` (centroidal plans, queued by cycle), ``/lgrhp/cycle_report`` (a FAILED cycle
+means no more plans) and the latched ``/lgrhp/terrain`` (swings clear the ground under their
+path). For every state it publishes ``/lgrhp/joint_command`` stamped ``command_latency_periods``
+control periods after the state's time (torques + the joint PD of the controller), and every
 ``tracking_error_period_s`` a ``/lgrhp/tracking_error``. A plan with NaN or mismatched sizes
 is logged and ignored (the plans already queued are kept).
 
