@@ -5,8 +5,8 @@ they run. At the 500 state and 500 command messages per second of the synchroniz
 bookkeeping was about half of the controller's and 40% of the simulator's time (measured with
 py-spy). :class:`LeanExecutor` keeps one rcl wait set for the node's subscriptions, timers,
 guard conditions and waitables (QoS event handlers), re-adds the entities before each wait (as
-rcl requires) and calls the callbacks directly, in the order timers, subscriptions, guard
-conditions, waitables. It rebuilds the wait set when the node's entities change (e.g. a timer
+rcl requires) and calls the callbacks directly, in the order timers, subscriptions (up to
+``MAX_TAKEN`` queued messages each per wake-up), guard conditions, waitables. It rebuilds the wait set when the node's entities change (e.g. a timer
 created in a callback). It has no callback groups, services or clients: a node with services
 or clients is refused. SIGINT / SIGTERM wake it through rclpy's signal guard condition and end
 ``spin`` with :class:`rclpy.executors.ExternalShutdownException`, as ``rclpy.spin`` does.
@@ -30,16 +30,15 @@ class LeanExecutor:
 
     def __init__(self, node) -> None:
         global _MESSAGE_ONLY
-        from rclpy.subscription import Subscription
+        from rclpy.executors import ExternalShutdownException
         from rclpy.impl.implementation_singleton import rclpy_implementation
         from rclpy.signals import SignalHandlerGuardCondition
+        from rclpy.subscription import Subscription
 
         services, clients = list(node.services), list(node.clients)
         if services or clients:
             raise ValueError(f"LeanExecutor spins no services or clients (node '{node.get_name()}' has "
                              f"{len(services)} services, {len(clients)} clients)")
-        from rclpy.executors import ExternalShutdownException
-
         self._rclpy = rclpy_implementation
         self._shutdown_exception = ExternalShutdownException
         _MESSAGE_ONLY = Subscription.CallbackType.MessageOnly
