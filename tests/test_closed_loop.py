@@ -9,20 +9,22 @@ import subprocess
 import time
 
 import numpy as np
+import pytest
 from ros_helpers import REPO, venv_script, wait_for
 
 LAUNCHER = str(REPO / "ros_ws" / "launch_graph.sh")
 
 
 def _base_heights(bag) -> tuple[np.ndarray, np.ndarray]:
-    from nav_msgs.msg import Odometry
+    """(t, base height) of every recorded robot state (one per control period)."""
     from rclpy.serialization import deserialize_message
 
     from lgrhp_bags.reader import BagReader
+    from lgrhp_msgs.msg import RobotState
 
-    msgs = [deserialize_message(m.data, Odometry) for m in BagReader(bag).messages(topics=["/lgrhp/base_state"])]
+    msgs = [deserialize_message(m.data, RobotState) for m in BagReader(bag).messages(topics=["/lgrhp/robot_state"])]
     t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
-    return t, np.array([m.pose.pose.position.z for m in msgs])
+    return t, np.array([m.base_pose[2] for m in msgs])
 
 
 def test_talos_stands_five_seconds_synchronized(processes, ros_env, tmp_path):
@@ -40,7 +42,9 @@ def test_talos_stands_five_seconds_synchronized(processes, ros_env, tmp_path):
     assert proc.wait(timeout=240) == 0, proc.log_path.read_text()  # the simulator ends the run after 5 s
     t, z = _base_heights(tmp_path / "bags" / "stand")
     assert t[-1] >= 5.0 - 0.0021, "the simulator did not reach 5 s"
-    assert np.all(np.diff(t) > 0)  # synchronized: one state per control period, in order
+    # synchronized: one state per control period, in order (the start state is republished
+    # until the first command arrives)
+    assert t[0] == 0.0 and np.allclose(np.diff(t[t > 0]), 0.002) and t[t > 0][0] == pytest.approx(0.002)
     assert np.max(np.abs(z - z[0])) < 0.02, f"base height moved by {np.max(np.abs(z - z[0])):.3f} m"
 
 
