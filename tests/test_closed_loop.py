@@ -34,7 +34,7 @@ def test_talos_stands_five_seconds_synchronized(processes, ros_env, tmp_path):
     generate_terrain("flat", 0).save(terrain)
     nodes = {
         "recorder": f"{venv_script('lgrhp-recorder')} --ros-args -p output_dir:={tmp_path / 'bags'} -p bag_name:=stand",
-        "sim": f"{venv_script('lgrhp-sim')} --ros-args -p terrain_file:={terrain} -p mode:=synchronized -p duration_s:=5.0",
+        "sim": f"{venv_script('lgrhp-sim')} --ros-args -p terrain_file:={terrain} -p mode:=synchronized -p duration_s:=5.0 -p wait_for_recorder_s:=20.0",
         "controller": f"{venv_script('lgrhp-controller')} --ros-args -p mode:=synchronized",
     }
     proc = processes.start("launcher", [LAUNCHER, "--run-dir", str(tmp_path / "run"), "--domain-id", ros_env["ROS_DOMAIN_ID"],
