@@ -38,10 +38,12 @@ def make_recorder():
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    from lgrhp_core.ros_runtime import RECORDER_NODE
+
     class Recorder(Node):
         def __init__(self) -> None:
             # no parameter services, so that the lean executor can spin it (1500 messages/s at 500 Hz)
-            super().__init__("recorder", start_parameter_services=False, parameter_overrides=[
+            super().__init__(RECORDER_NODE, start_parameter_services=False, parameter_overrides=[
                 Parameter("start_type_description_service", value=False)])
             out = Path(self.declare_parameter("output_dir", "bags").value)
             name = self.declare_parameter("bag_name", "").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())

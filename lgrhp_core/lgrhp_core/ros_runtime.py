@@ -9,6 +9,16 @@ import sys
 from typing import Callable
 
 
+#: the recorder node's name: nodes that must not start before it listens look for it
+RECORDER_NODE = "recorder"
+
+
+def subscriber_names(node, topic: str) -> set[str]:
+    """Names of the nodes subscribed to ``topic``, as ``node``'s DDS participant has discovered
+    them (discovery is per pair of processes and can lag seconds behind a node's start)."""
+    return {info.node_name for info in node.get_subscriptions_info_by_topic(topic)}
+
+
 def run_node(make_node: Callable[[], "object"], args: list[str] | None = None, lean: bool = False) -> int:
     """Create the node with ``make_node()`` after rclpy.init, spin it, and return an exit code.
 

@@ -10,8 +10,8 @@ Parameters: ``method`` ('lgrhp' or 'baseline'), ``prediction_steps`` (baseline P
 ``online`` (true: enforce deadlines), ``max_cycles`` (0 = the terrain's episode steps),
 ``eps`` (< 0: the terrain family's), ``oracle_timeout_s`` (10: give up waiting for an
 objective), ``exit_when_done`` (false: exit 0 after the first episode, ending a graph run),
-``wait_for_subscribers_s`` (0: how long to wait for listeners of the plan/report topics,
-e.g. the recorder, before the first cycle).
+``wait_for_subscribers_s`` (0: how long to wait for the recorder on the plan/report topics,
+and, for LG-RHP, for the oracle, before the first cycle).
 """
 from __future__ import annotations
 
@@ -32,6 +32,7 @@ def make_planner():
 
     from lgrhp_core import ros_conversions as conv
     from lgrhp_core.cycle import FAILED, CycleReport
+    from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
     from lgrhp_core.terrain import TerrainError
     from lgrhp_msgs.msg import CentroidalPlan, CycleReport as CycleReportMsg, CycleStart as CycleStartMsg
     from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg, Terrain as TerrainMsg
@@ -40,6 +41,7 @@ def make_planner():
 
     class Planner(Node):
         RESEND_PERIOD_S = 0.5
+
         def __init__(self) -> None:
             super().__init__("planner")
             self.method = self.declare_parameter("method", "lgrhp").value
@@ -113,18 +115,18 @@ def make_planner():
                 self.get_logger().info(line)
 
         def _wait_for_subscribers(self) -> None:
-            """Give listeners (the recorder) up to wait_for_subscribers_s to subscribe to the
-            plan and report topics, so that no cycle goes unrecorded."""
+            """Give the recorder up to wait_for_subscribers_s to subscribe to the plan, report
+            (and cycle start) topics, so that no cycle goes unrecorded, and, for LG-RHP, the oracle
+            to listen to the cycle starts (it subscribes once its checkpoint is ready)."""
             end = time.monotonic() + self.wait_for_subscribers_s
             pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == "lgrhp" else [])
-            while time.monotonic() < end and not (all(p.get_subscription_count() > 0 for p in pubs) and self._oracle_listens()):
+            while time.monotonic() < end and not (all(RECORDER_NODE in subscriber_names(self, p.topic_name) for p in pubs)
+                                                  and self._oracle_listens()):
                 rclpy.spin_once(self, timeout_sec=0.05)
 
         def _oracle_listens(self) -> bool:
             """LG-RHP: a node other than the recorder listens to the cycle starts (the oracle)."""
-            if self.method != "lgrhp":
-                return True
-            return any(info.node_name != "recorder" for info in self.get_subscriptions_info_by_topic(TOPIC_CYCLE_START))
+            return self.method != "lgrhp" or bool(subscriber_names(self, TOPIC_CYCLE_START) - {RECORDER_NODE})
 
         def step(self) -> bool:
             """Run an episode if a terrain is pending; returns False once the node should exit."""

@@ -124,6 +124,7 @@ def make_sim_node():
 
     from lgrhp_core import LEFT, RIGHT
     from lgrhp_core.ros_conversions import stamp_to_s, terrain_from_msg
+    from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
     from lgrhp_core.terrain import Terrain, TerrainError
     from lgrhp_msgs.msg import JointCommand, RobotState
     from lgrhp_msgs.msg import Terrain as TerrainMsg
@@ -234,7 +235,7 @@ def make_sim_node():
             """A node named 'recorder' subscribes to every topic the simulator publishes, and to the commands."""
             topics = [pub.topic_name for pub in (self.pub_state, self.pub_joints, self.pub_base, self.pub_clock,
                                                  *self.pub_wrench.values())] + [COMMAND_TOPIC]
-            return all(any(info.node_name == "recorder" for info in self.get_subscriptions_info_by_topic(t)) for t in topics)
+            return all(RECORDER_NODE in subscriber_names(self, t) for t in topics)
 
         def announce_when_recorded(self) -> None:
             """Publish the start state once the recorder listens (or wait_for_recorder_s passed):
@@ -320,20 +321,19 @@ def make_sim_node():
                 if stamp_s < self.sim.time_s - slack:
                     self.stale += 1
                     return
+                # commands for a later tick (a controller with a command latency sends ahead)
+                # are held until the simulation gets there; each one due steps one period
                 if stamp_s > self.sim.time_s + slack:
-                    # for a later tick (a controller with a command latency sends ahead): held
-                    # until the simulation gets there
                     self.ahead.append((stamp_s, command))
-                    return
-                self.sim.set_command(*command, checked=True)
-                self.start_clock()
-                self.advance(self.steps_per_period)
+                else:
+                    self.ahead.appendleft((stamp_s, command))  # due now: before any held for later
                 while self.ahead and self.ahead[0][0] <= self.sim.time_s + slack:
                     stamp_s, command = self.ahead.popleft()
                     if stamp_s < self.sim.time_s - slack:
                         self.stale += 1
                         continue
                     self.sim.set_command(*command, checked=True)
+                    self.start_clock()
                     self.advance(self.steps_per_period)
             else:
                 self.sim.set_command(*command, checked=True)
