@@ -20,10 +20,11 @@ def _base_heights(bag) -> tuple[np.ndarray, np.ndarray]:
     from rclpy.serialization import deserialize_message
 
     from lgrhp_bags.reader import BagReader
+    from lgrhp_core.ros_conversions import stamp_to_s
     from lgrhp_msgs.msg import RobotState
 
     msgs = [deserialize_message(m.data, RobotState) for m in BagReader(bag).messages(topics=["/lgrhp/robot_state"])]
-    t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
+    t = np.array([stamp_to_s(m.header.stamp) for m in msgs])
     return t, np.array([m.base_pose[2] for m in msgs])
 
 

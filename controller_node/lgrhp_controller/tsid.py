@@ -79,6 +79,7 @@ class WholeBodyController:
         # the QP's model: the full model with the locked joints fixed at the posture
         locked_cfg = self.cfg["locked_joints"]
         self.locked = np.array([n.startswith(tuple(locked_cfg["prefixes"])) for n in self.joint_names])  # (na,)
+        self.active = ~self.locked  # the QP's joints
         self.qp_model = pin.buildReducedModel(
             self.model, [self.model.getJointId(n) for n, lock in zip(self.joint_names, self.locked) if lock], self.q_posture)
         self.data = self.qp_model.createData()
@@ -115,9 +116,13 @@ class WholeBodyController:
     # -- kinematics -----------------------------------------------------------------------
     def sole_poses(self, q: np.ndarray) -> dict:
         """{foot: (pos (3,), rot (3, 3))} world placements of the sole frames at the full q (nq,)."""
-        pin = self._pin
-        pin.framesForwardKinematics(self.qp_model, self.data, q[self.q_map])
-        return {f: (self.data.oMf[i].translation.copy(), self.data.oMf[i].rotation.copy()) for f, i in self.sole_ids.items()}
+        self._pin.framesForwardKinematics(self.qp_model, self.data, q[self.q_map])
+        return self._sole_placements()
+
+    def _sole_placements(self) -> dict:
+        """{foot: (pos, rot)} copies of the sole placements in ``data`` (after a kinematics pass)."""
+        d = self.data
+        return {f: (d.oMf[i].translation.copy(), d.oMf[i].rotation.copy()) for f, i in self.sole_ids.items()}
 
     def _update(self, q: np.ndarray, v: np.ndarray) -> None:
         """The QP model's terms at the full (q, v), kept with the reduced (q, v) for compute."""
@@ -180,9 +185,7 @@ class WholeBodyController:
         """Kinematics and dynamics at (q, v) for the next :meth:`compute` with ``state_updated``;
         returns the sole poses {foot: (pos, rot)} and the CoM (3,) (what a reference needs)."""
         self._update(q, v)
-        d = self.data
-        soles = {f: (d.oMf[i].translation.copy(), d.oMf[i].rotation.copy()) for f, i in self.sole_ids.items()}
-        return soles, d.com[0].copy()
+        return self._sole_placements(), self.data.com[0].copy()
 
     def compute(self, q: np.ndarray, v: np.ndarray, ref: CentroidalReference, state_updated: bool = False) -> ControlOutput:
         """Torques for state (q (nq,), v (nv,)) in Pinocchio conventions tracking ``ref``
@@ -312,7 +315,7 @@ class WholeBodyController:
         forces = {foot: f[12 * i:12 * i + 12].reshape(4, 3) for i, foot in enumerate(stance)}
         # the whole robot: the QP's joints, and the gravity torque on the locked ones
         tau_full = self._pin.computeGeneralizedGravity(self.model, self.full_data, q_full)[6:]
-        tau_full[~self.locked] = tau
+        tau_full[self.active] = tau
         dv_full = np.zeros(self.nv)
         dv_full[self.v_map] = dv
         return ControlOutput(np.clip(tau_full, -self.tau_max, self.tau_max), dv_full, forces, com, ang_mom, sole_pos, status)

@@ -6,10 +6,10 @@ import numpy as np
 from lgrhp_core.terrain import ContactSurface, Terrain, TerrainError, TERRAIN_FORMAT_VERSION
 
 
-
 def stamp_to_s(stamp) -> float:
     """A builtin_interfaces/Time as seconds."""
     return stamp.sec + 1e-9 * stamp.nanosec
+
 
 def point(p) -> "object":
     from geometry_msgs.msg import Point

@@ -150,18 +150,6 @@ def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) ->
     return start
 
 
-_COMPILED: dict = {}
-
-
-def _compiled(steps: int | None):
-    """TOs built once per process: LG-RHP (``None``) or the baseline with ``steps`` of PH."""
-    from lgrhp_planner.to.formulation import baseline, lgrhp
-
-    if steps not in _COMPILED:
-        _COMPILED[steps] = lgrhp().build() if steps is None else baseline(steps).build()
-    return _COMPILED[steps]
-
-
 def evaluate_terrain(task: tuple) -> dict:
     """One terrain, both methods: ``task`` = (terrain as a dict, checkpoints dir, out dir,
     max cycles). Returns the episodes per method, their table rows, or ``skipped``."""
@@ -172,16 +160,17 @@ def evaluate_terrain(task: tuple) -> dict:
     from lgrhp_oracle.model import load_oracle
     from lgrhp_oracle.predict import oracle_provider
     from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.to.formulation import baseline, lgrhp
 
     torch.set_num_threads(1)
     terrain_dict, checkpoints, out, max_cycles = task
     terrain = Terrain.from_dict(terrain_dict)
     family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
     oracle = load_oracle(Path(checkpoints) / f"oracle_{family}.pt", family=family)
-    to_lg, base = _compiled(None), _compiled(1 if family == "CS1" else 2)
+    to_lg, base = lgrhp().built(), baseline(1 if family == "CS1" else 2).built()
     first, count = episode_window(terrain)
     last = first + min(count, max_cycles)
-    start = window_start(terrain, first, Path(out) / "ground_truth", lambda: _compiled(3))
+    start = window_start(terrain, first, Path(out) / "ground_truth", baseline(3).built)
     result = {"family": family, "terrain": terrain.name, "skipped": start is None, "episodes": {},
               "episode_rows": [], "cycle_rows": []}
     if start is None:

@@ -48,18 +48,6 @@ class RolloutTask:
     data_dir: str
 
 
-_COMPILED: dict = {}
-
-
-def _compiled(name: str):
-    """TOs compiled once per worker process."""
-    from lgrhp_planner.to.formulation import baseline, lgrhp
-
-    if name not in _COMPILED:
-        _COMPILED[name] = lgrhp().build() if name == "lgrhp" else baseline(3).build()
-    return _COMPILED[name]
-
-
 def back_on_track(x0: np.ndarray, ground_truth_x0: np.ndarray) -> bool:
     return (np.linalg.norm(x0[0:3] - ground_truth_x0[0:3]) < BACK_ON_TRACK_POS_M
             and np.linalg.norm(x0[3:6] - ground_truth_x0[3:6]) < BACK_ON_TRACK_VEL_MPS)
@@ -96,6 +84,7 @@ def rollout_and_recover(task: RolloutTask) -> dict:
     from lgrhp_oracle.model import load_oracle
     from lgrhp_oracle.predict import oracle_provider
     from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.to.formulation import baseline, lgrhp
 
     torch.set_num_threads(1)
     t0 = time.time()
@@ -108,13 +97,13 @@ def rollout_and_recover(task: RolloutTask) -> dict:
         return _finish(task, summary, None)
     last = min(first + count, max(ground_truth) + 1)  # where the ground truth itself stopped
     oracle = load_oracle(Path(task.checkpoint), family=task.family)
-    to = _compiled("lgrhp")
+    to = lgrhp().built()
     episode = RhpLoop(to.form, oracle_provider(oracle, terrain), online=False, compiled=to).run_episode(
         terrain, max_cycles=last, start=ground_truth[first])
     summary.update(success=not episode.failed, cycles=len(episode.reports), stop_reason=episode.stop_reason)
     cols = None
     if episode.failed:
-        base = _compiled("baseline3")
+        base = baseline(3).built()
         loop = RhpLoop(base.form, online=False, compiled=base)
         failed_at = len(episode.reports) - 1
         recoveries = []

@@ -41,6 +41,15 @@ class Formulation:
     def build(self) -> "CompiledTO":
         return CompiledTO(self)
 
+    def built(self) -> "CompiledTO":
+        """This formulation built once per process (pool workers solve many terrains with it)."""
+        if self not in _BUILT:
+            _BUILT[self] = self.build()
+        return _BUILT[self]
+
+
+_BUILT: dict = {}
+
 
 def baseline(prediction_steps: int, **kw) -> Formulation:
     """The executed step plus ``prediction_steps`` steps of prediction horizon, goal terminal cost."""
