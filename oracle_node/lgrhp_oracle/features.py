@@ -9,6 +9,8 @@ and right foot positions (6), the 2 standing surfaces and the next ``num_next`` 
 vertices each (12 per surface), the goal CoM position (3).
 Output (14): x* (9) in the frame, (a1, a2) of p* on the target surface (the first next
 surface: p* = v0 + a1 (v1 - v0) + a2 (v3 - v0)), T* (3) [s].
+
+Training data is doubled by the left/right reflection of every sample (:func:`mirrored_sample`).
 """
 from __future__ import annotations
 
@@ -95,6 +97,39 @@ def decode_outputs(inp: OracleInput, out: np.ndarray, duration_bounds: np.ndarra
     contact = inp.target_surface().point_from_coords(a1, a2)
     durations = np.clip(out[11:14], duration_bounds[:, 0], duration_bounds[:, 1])
     return x, contact, durations
+
+
+# Reflection y -> -y of world-frame quantities: positions and velocities flip y; the angular
+# momentum is a pseudo-vector (L -> det(R) R L), so its x and z flip instead.
+_REFLECT_VECTOR = np.array([1.0, -1.0, 1.0])
+_REFLECT_STATE = np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+# After the reflection the vertices run clockwise; reversed from the old rear-left vertex they are
+# again counter-clockwise and start rear-right, as the terrain generator orders them.
+_REFLECTED_VERTEX_ORDER = [3, 2, 1, 0]
+
+
+def reflect_surfaces(vertices_w: np.ndarray) -> np.ndarray:
+    """Surfaces (..., 4, 3) reflected y -> -y, in the generator's vertex order."""
+    return (np.asarray(vertices_w, dtype=float) * _REFLECT_VECTOR)[..., _REFLECTED_VERTEX_ORDER, :]
+
+
+def mirrored_sample(inp: OracleInput, target_state: np.ndarray, contact_w: np.ndarray, durations_s: np.ndarray):
+    """The left/right mirror image of a world-frame sample: (OracleInput, target_state (9,),
+    contact_w (3,), durations_s (3,)) of the scene reflected y -> -y, the feet swapped.
+
+    Talos, its CoM polytopes (the right foot's is the left's mirror image) and the TO are
+    left/right symmetric, so the mirror image of a ground-truth cycle is the ground truth's
+    cycle on the mirrored terrain: an exact extra sample."""
+    swap = [RIGHT, LEFT]
+    mirrored = OracleInput(
+        swing_foot=RIGHT if inp.swing_foot == LEFT else LEFT,
+        x0=np.asarray(inp.x0, dtype=float) * _REFLECT_STATE,
+        foot_pos_w=np.asarray(inp.foot_pos_w, dtype=float)[swap] * _REFLECT_VECTOR,
+        stand_surfaces_w=reflect_surfaces(np.asarray(inp.stand_surfaces_w)[swap]),
+        next_surfaces_w=reflect_surfaces(inp.next_surfaces_w),
+        goal_com_pos_w=np.asarray(inp.goal_com_pos_w, dtype=float) * _REFLECT_VECTOR)
+    return (mirrored, np.asarray(target_state, dtype=float) * _REFLECT_STATE,
+            np.asarray(contact_w, dtype=float) * _REFLECT_VECTOR, np.asarray(durations_s, dtype=float).copy())
 
 
 def input_from_start(start, terrain, num_next: int) -> OracleInput:

@@ -156,6 +156,7 @@ def train_iteration(family: str, data_dir: Path, family_dir: Path, iteration: in
     (it_dir / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     oracle, _ = train(x, y, groups, family, it_dir / "manifest.json", epochs=epochs)
     oracle.metadata["incremental_iteration"] = iteration
+    oracle.metadata["mirror_augmented"] = True
     oracle.save(ckpt)
     return ckpt
 

@@ -15,22 +15,25 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_oracle.datagen import DATA_DIR
-from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, input_size, output_targets
+from lgrhp_oracle.features import (FEATURE_SPEC_VERSION, OracleInput, input_features, input_size, mirrored_sample,
+                                   output_targets)
 from lgrhp_oracle.model import Oracle, make_network, manifest_hash
 
 CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
 
 
-def load_samples(data_dir: Path, family: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def load_samples(data_dir: Path, family: str, mirror: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(features (N, in), targets (N, 14), terrain seed (N,)) of a family."""
     shards = sorted((Path(data_dir) / family).glob("shard_*.npz"))
     if not shards:
         raise FileNotFoundError(f"no {family} shards in {data_dir} (run ./lgrhp datagen)")
-    return samples_from_shards(shards)
+    return samples_from_shards(shards, mirror)
 
 
-def samples_from_shards(shards: list[Path]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(features, targets, terrain seed) of the samples in shards named ``shard_<seed>.npz``."""
+def samples_from_shards(shards: list[Path], mirror: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(features, targets, terrain seed) of the samples in shards named ``shard_<seed>.npz``;
+    with ``mirror`` each sample is followed by its left/right mirror image (same seed, so a
+    terrain and its mirror image are on the same side of the validation split)."""
     xs, ys, seeds = [], [], []
     for shard in shards:
         d = np.load(shard)
@@ -38,9 +41,11 @@ def samples_from_shards(shards: list[Path]) -> tuple[np.ndarray, np.ndarray, np.
         for i in range(len(d["cycle"])):
             inp = OracleInput(int(d["swing_foot"][i]), d["x0"][i], d["foot_pos_w"][i], d["stand_surfaces_w"][i],
                               d["next_surfaces_w"][i], d["goal_com_pos_w"][i])
-            xs.append(input_features(inp))
-            ys.append(output_targets(inp, d["target_state"][i], d["target_contact_w"][i], d["target_durations_s"][i]))
-            seeds.append(seed)
+            sample = (inp, d["target_state"][i], d["target_contact_w"][i], d["target_durations_s"][i])
+            for variant in (sample, mirrored_sample(*sample)) if mirror else (sample,):
+                xs.append(input_features(variant[0]))
+                ys.append(output_targets(*variant))
+                seeds.append(seed)
     return np.array(xs), np.array(ys), np.array(seeds)
 
 
@@ -114,11 +119,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--families", nargs="+", default=["CS1", "CS2"])
     parser.add_argument("--epochs", type=int, default=300)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
+    parser.add_argument("--no-mirror", action="store_true", help="train without the left/right mirror images")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     for family in args.families:
-        x, y, groups = load_samples(args.data, family)
+        x, y, groups = load_samples(args.data, family, mirror=not args.no_mirror)
         oracle, info = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs)
+        oracle.metadata["mirror_augmented"] = not args.no_mirror
         path = args.out / f"oracle_{family}.pt"
         oracle.save(path)
         (args.out / f"oracle_{family}.json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
