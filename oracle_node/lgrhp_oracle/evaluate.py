@@ -9,6 +9,11 @@ walked by LG-RHP with the family's trained oracle and by the baseline (1-step PH
   starting from the ground truth's (3-step-PH baseline, offline) state at the window's first
   cycle, cached in ``<out>/ground_truth/``.
 
+With ``--ground-truth`` the 3-step-PH baseline (the data set's ground truth) walks each episode
+too: too slow to be online, its offline episodic success is the ceiling an oracle trained on it
+can reach (on CS2 some windows cannot be walked by it either), and Table V then also gives each
+method's success on the episodes the ground truth walks.
+
 Online and offline: a late cycle still runs to convergence and the episode goes on (as in the
 paper), so the offline episode (no deadlines) is the same sequence of solves; one rollout
 gives both. Offline, a converged cycle succeeds; online it must also finish within its budget.
@@ -33,6 +38,7 @@ from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleStart
 
 EVALUATION_DIR = Path(__file__).resolve().parents[1] / "data" / "evaluation"
 STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
+GROUND_TRUTH = "ground truth 3-step PH"
 
 
 def consecutive_online(episode) -> int:
@@ -112,7 +118,27 @@ def format_tables(results: dict) -> str:
             "| family | method | episodes | success | timeout | fail |", "| --- | --- | --- | --- | --- | --- |"]
     out += [f"| {f} | {m} | {r['episodes']} | {pct(r['episode_success_rate'])} | {pct(r['episode_timeout_rate'])} | "
             f"{pct(r['episode_fail_rate'])} |" for (f, m), r in rows]
+    walkable = [(f, m, r) for (f, m), r in rows if "walkable_episodes" in r]
+    if walkable:
+        out += ["", f"Table V on the episodes the ground truth ({GROUND_TRUTH}, offline) walks: the oracle's share of the ceiling", "",
+                "| family | method | episodes | success | offline success (every cycle converged) |", "| --- | --- | --- | --- | --- |"]
+        out += [f"| {f} | {m} | {r['walkable_episodes']} | {pct(r['walkable_success_rate'])} | "
+                f"{pct(r['walkable_offline_success_rate'])} |" for f, m, r in walkable]
     return "\n".join(out)
+
+
+def add_walkable_rates(results: dict, episode_rows: list[dict]) -> None:
+    """Per (family, method): success rates on the episodes (terrains) the ground truth walks
+    without a failed cycle, when the ground truth was evaluated."""
+    walked = {(r["family"], r["terrain"]) for r in episode_rows if r["method"] == GROUND_TRUTH and r["outcome"] != "fail"}
+    if not any(r["method"] == GROUND_TRUTH for r in episode_rows):
+        return
+    for key, res in results.items():
+        family, method = key.split("/")
+        rows = [r for r in episode_rows if r["family"] == family and r["method"] == method and (family, r["terrain"]) in walked]
+        res["walkable_episodes"] = len(rows)
+        res["walkable_success_rate"] = sum(r["outcome"] == "success" for r in rows) / max(1, len(rows))
+        res["walkable_offline_success_rate"] = sum(r["outcome"] != "fail" for r in rows) / max(1, len(rows))
 
 
 def start_to_json(start: CycleStart) -> dict:
@@ -152,7 +178,8 @@ def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) ->
 
 def evaluate_terrain(task: tuple) -> dict:
     """One terrain, both methods: ``task`` = (terrain as a dict, checkpoints dir, out dir,
-    max cycles). Returns the episodes per method, their table rows, or ``skipped``."""
+    max cycles, with the ground truth too). Returns the episodes per method, their table rows,
+    or ``skipped``."""
     import torch
 
     from lgrhp_core.terrain import Terrain
@@ -163,7 +190,7 @@ def evaluate_terrain(task: tuple) -> dict:
     from lgrhp_planner.to.formulation import baseline, lgrhp
 
     torch.set_num_threads(1)
-    terrain_dict, checkpoints, out, max_cycles = task
+    terrain_dict, checkpoints, out, max_cycles, with_ground_truth = task
     terrain = Terrain.from_dict(terrain_dict)
     family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
     oracle = load_oracle(Path(checkpoints) / f"oracle_{family}.pt", family=family)
@@ -175,8 +202,12 @@ def evaluate_terrain(task: tuple) -> dict:
               "episode_rows": [], "cycle_rows": []}
     if start is None:
         return result
-    for name, loop in (("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
-                       (f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base))):
+    methods = [("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
+               (f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base))]
+    if with_ground_truth:
+        truth = baseline(3).built()
+        methods.append((GROUND_TRUTH, RhpLoop(truth.form, online=True, compiled=truth)))
+    for name, loop in methods:
         ep = loop.run_episode(terrain, max_cycles=last, start=start)
         result["episodes"][name] = ep
         result["episode_rows"].append({"family": family, "terrain": terrain.name, "method": name, "first_cycle": first,
@@ -261,6 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1,
                         help="terrains evaluated in parallel (the committed tables use 1: two workers on 2 cores "
                              "finish twice as fast but measured ~20%% longer solve times)")
+    parser.add_argument("--ground-truth", action="store_true",
+                        help=f"also walk every episode with the {GROUND_TRUTH} (the ceiling; ~10 s per cycle)")
     parser.add_argument("--merge", action="store_true", help="keep the other families' results already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
@@ -278,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
                 seeds = [s for s in range(n) if is_test_seed(s)]
                 terrains += [generate_terrain(family, s) for s in (seeds[: args.limit] if args.limit else seeds)]
     args.out.mkdir(parents=True, exist_ok=True)
-    tasks = [(t.to_dict(), str(args.checkpoints), str(args.out), args.max_cycles) for t in terrains]
+    tasks = [(t.to_dict(), str(args.checkpoints), str(args.out), args.max_cycles, args.ground_truth) for t in terrains]
     # per terrain, in the given order (the tables do not depend on which worker finished first)
     by_name = {}
     with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
@@ -309,6 +342,7 @@ def main(argv: list[str] | None = None) -> int:
                 kept = [r for r in csv.DictReader(f) if r["family"] not in evaluated]
             rows[:0] = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in kept]
         command = f"{old.get('command', '')}; then {command}"
+    add_walkable_rates(results, episode_rows)
     tables = format_tables(results)
     print(tables)
     if skipped:

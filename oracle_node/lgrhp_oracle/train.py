@@ -1,7 +1,7 @@
 """Training one oracle per terrain family (``./lgrhp train``).
 
 Samples from the data set's shards become (features, targets) in the contact-foot frame;
-a seeded 90/10 split by terrain gives training and validation sets; Adam on the MSE of the
+a fixed split by terrain seed (:func:`is_validation_seed`) gives training and validation sets; Adam on the MSE of the
 normalised outputs with early stopping on the validation loss; the best network is saved
 with its metadata (:mod:`lgrhp_oracle.model`).
 """
@@ -49,6 +49,12 @@ def samples_from_shards(shards: list[Path], mirror: bool = True) -> tuple[np.nda
     return np.array(xs), np.array(ys), np.array(seeds)
 
 
+def is_validation_seed(seed: int) -> bool:
+    """The terrains held out for validation (early stopping): one in eight training seeds, fixed
+    by seed so that a data set grown by more seeds keeps its validation terrains."""
+    return seed % 10 == 3
+
+
 def untrained_and_trained_loss(oracle: Oracle, x: np.ndarray, y: np.ndarray) -> float:
     """MSE of normalised outputs."""
     pred = oracle.predict(x)
@@ -63,9 +69,11 @@ def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifes
     torch.manual_seed(seed)
     torch.set_num_threads(1)
     rng = np.random.default_rng(seed)
-    unique = np.unique(groups)
-    val_groups = set(rng.choice(unique, size=max(1, len(unique) // 10), replace=False).tolist())
-    val = np.array([g in val_groups for g in groups])
+    val = np.array([is_validation_seed(int(g)) for g in groups])
+    if not val.any():  # too few terrains for the fixed split (tiny runs): a seeded tenth of them
+        unique = np.unique(groups)
+        val_groups = set(rng.choice(unique, size=max(1, len(unique) // 10), replace=False).tolist())
+        val = np.array([g in val_groups for g in groups])
     if val.all():
         val[: len(val) // 2] = False
     in_mean, in_std = x[~val].mean(0), x[~val].std(0) + 1e-6

@@ -102,3 +102,21 @@ def test_tiny_evaluation_run(tmp_path):
         ("CS1_00009", "LG-RHP"), ("CS1_00009", "baseline 1-step PH")]
     for name in ("tables.md", "cycles.csv", "compute_vs_budget.png", "success_rates.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_rates_on_the_episodes_the_ground_truth_walks():
+    from lgrhp_oracle.evaluate import GROUND_TRUTH, add_walkable_rates, format_tables
+
+    outcomes = {"LG-RHP": ["success", "fail", "timeout", "fail"], GROUND_TRUTH: ["timeout", "timeout", "fail", "fail"]}
+    rows = [{"family": "CS2", "terrain": f"CS2_{i:05d}", "method": m, "outcome": o}
+            for m, os in outcomes.items() for i, o in enumerate(os)]
+    results = {f"CS2/{m}": summarize([_episode([ONLINE])]) for m in outcomes}
+    add_walkable_rates(results, rows)
+    # the ground truth walks terrains 0 and 1 (late, but every cycle converged)
+    lg = results["CS2/LG-RHP"]
+    assert lg["walkable_episodes"] == 2 and lg["walkable_success_rate"] == 0.5 and lg["walkable_offline_success_rate"] == 0.5
+    assert results[f"CS2/{GROUND_TRUTH}"]["walkable_offline_success_rate"] == 1.0
+    assert "the ground truth" in format_tables(results)
+    without = {"CS2/LG-RHP": summarize([_episode([ONLINE])])}
+    add_walkable_rates(without, [r for r in rows if r["method"] == "LG-RHP"])
+    assert "walkable_episodes" not in without["CS2/LG-RHP"] and "the ground truth" not in format_tables(without)
