@@ -114,7 +114,10 @@ def write_manifest(out_dir: Path, families: dict[str, int], summaries: list[dict
         "ground_truth": "baseline RHP with a 3-step prediction horizon, offline, warm start from two cycles before",
         "split": "seed % 5 == 4 -> test (not rolled out here), else train",
         "next_surfaces": NEXT_SURFACES,
-        "families": {f: {"seeds": list(range(n)), "test_seeds": [s for s in range(n) if is_test_seed(s)]} for f, n in families.items()},
+        "families": {f: {"seeds": list(range(n)), "test_seeds": [s for s in range(n) if is_test_seed(s)],
+                         # training seeds not rolled out yet (an interrupted run: the same command resumes it)
+                         "pending_training_seeds": [s for s in range(n) if not is_test_seed(s) and f"{f}/{s}" not in terrains]}
+                     for f, n in families.items()},
         "versions": {"python": platform.python_version(), "casadi": casadi.__version__, "numpy": np.__version__,
                      "com_polytopes": DATA_FILE.name},
         "samples": int(sum(v["samples"] for v in terrains.values())),

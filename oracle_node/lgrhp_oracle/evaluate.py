@@ -9,7 +9,7 @@ walked by LG-RHP with the family's trained oracle and by the baseline (1-step PH
   starting from the ground truth's (3-step-PH baseline, offline) state at the window's first
   cycle, cached in ``<out>/ground_truth/``.
 
-With ``--ground-truth`` the 3-step-PH baseline (the data set's ground truth) walks each episode
+With ``--methods ... ground-truth`` the 3-step-PH baseline (the data set's ground truth) walks each episode
 too: too slow to be online, its offline episodic success is the ceiling an oracle trained on it
 can reach (on CS2 some windows cannot be walked by it either), and Table V then also gives each
 method's success on the episodes the ground truth walks.
@@ -39,6 +39,7 @@ from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleStart
 EVALUATION_DIR = Path(__file__).resolve().parents[1] / "data" / "evaluation"
 STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
 GROUND_TRUTH = "ground truth 3-step PH"
+METHODS = ("LG-RHP", "baseline", "ground-truth")
 
 
 def consecutive_online(episode) -> int:
@@ -177,9 +178,9 @@ def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) ->
 
 
 def evaluate_terrain(task: tuple) -> dict:
-    """One terrain, both methods: ``task`` = (terrain as a dict, checkpoints dir, out dir,
-    max cycles, with the ground truth too). Returns the episodes per method, their table rows,
-    or ``skipped``."""
+    """One terrain, each method: ``task`` = (terrain as a dict, checkpoints dir, out dir,
+    max cycles, methods: a subset of :data:`METHODS`). Returns the episodes per method, their
+    table rows, or ``skipped``."""
     import torch
 
     from lgrhp_core.terrain import Terrain
@@ -190,11 +191,9 @@ def evaluate_terrain(task: tuple) -> dict:
     from lgrhp_planner.to.formulation import baseline, lgrhp
 
     torch.set_num_threads(1)
-    terrain_dict, checkpoints, out, max_cycles, with_ground_truth = task
+    terrain_dict, checkpoints, out, max_cycles, wanted = task
     terrain = Terrain.from_dict(terrain_dict)
     family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
-    oracle = load_oracle(Path(checkpoints) / f"oracle_{family}.pt", family=family)
-    to_lg, base = lgrhp().built(), baseline(1 if family == "CS1" else 2).built()
     first, count = episode_window(terrain)
     last = first + min(count, max_cycles)
     start = window_start(terrain, first, Path(out) / "ground_truth", baseline(3).built)
@@ -202,9 +201,15 @@ def evaluate_terrain(task: tuple) -> dict:
               "episode_rows": [], "cycle_rows": []}
     if start is None:
         return result
-    methods = [("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)),
-               (f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base))]
-    if with_ground_truth:
+    methods = []
+    if "LG-RHP" in wanted:
+        oracle = load_oracle(Path(checkpoints) / f"oracle_{family}.pt", family=family)
+        to_lg = lgrhp().built()
+        methods.append(("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)))
+    if "baseline" in wanted:
+        base = baseline(1 if family == "CS1" else 2).built()
+        methods.append((f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base)))
+    if "ground-truth" in wanted:
         truth = baseline(3).built()
         methods.append((GROUND_TRUTH, RhpLoop(truth.form, online=True, compiled=truth)))
     for name, loop in methods:
@@ -292,9 +297,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1,
                         help="terrains evaluated in parallel (the committed tables use 1: two workers on 2 cores "
                              "finish twice as fast but measured ~20%% longer solve times)")
-    parser.add_argument("--ground-truth", action="store_true",
-                        help=f"also walk every episode with the {GROUND_TRUTH} (the ceiling; ~10 s per cycle)")
-    parser.add_argument("--merge", action="store_true", help="keep the other families' results already in <out>")
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=["LG-RHP", "baseline"],
+                        help=f"ground-truth: the {GROUND_TRUTH} as well (the ceiling; ~10 s per cycle)")
+    parser.add_argument("--merge", action="store_true", help="keep the results of the other families and methods already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
     if args.replot:
@@ -311,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
                 seeds = [s for s in range(n) if is_test_seed(s)]
                 terrains += [generate_terrain(family, s) for s in (seeds[: args.limit] if args.limit else seeds)]
     args.out.mkdir(parents=True, exist_ok=True)
-    tasks = [(t.to_dict(), str(args.checkpoints), str(args.out), args.max_cycles, args.ground_truth) for t in terrains]
+    tasks = [(t.to_dict(), str(args.checkpoints), str(args.out), args.max_cycles, tuple(args.methods)) for t in terrains]
     # per terrain, in the given order (the tables do not depend on which worker finished first)
     by_name = {}
     with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
@@ -332,14 +337,14 @@ def main(argv: list[str] | None = None) -> int:
     results = {key: summarize(eps) for key, eps in sorted(episodes.items())}
     command = "./lgrhp evaluate " + " ".join(argv or [])
     if args.merge and (args.out / "results.json").exists():
-        # keep the other families' results of an earlier run (e.g. re-evaluating CS2 alone)
-        evaluated = {row["family"] for row in episode_rows}
+        # keep the other (family, method) results of an earlier run (e.g. re-evaluating CS2's LG-RHP alone)
+        evaluated = {(row["family"], row["method"]) for row in episode_rows}
         old = json.loads((args.out / "results.json").read_text())
-        results = dict(sorted({**{k: v for k, v in old["results"].items() if k.split("/")[0] not in evaluated},
+        results = dict(sorted({**{k: v for k, v in old["results"].items() if tuple(k.split("/")) not in evaluated},
                                **results}.items()))
         for name, rows in (("cycles.csv", cycle_rows), ("episodes.csv", episode_rows)):
             with open(args.out / name) as f:
-                kept = [r for r in csv.DictReader(f) if r["family"] not in evaluated]
+                kept = [r for r in csv.DictReader(f) if (r["family"], r["method"]) not in evaluated]
             rows[:0] = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in kept]
         command = f"{old.get('command', '')}; then {command}"
     add_walkable_rates(results, episode_rows)

@@ -102,6 +102,14 @@ def test_tiny_evaluation_run(tmp_path):
         ("CS1_00009", "LG-RHP"), ("CS1_00009", "baseline 1-step PH")]
     for name in ("tables.md", "cycles.csv", "compute_vs_budget.png", "success_rates.png"):
         assert (tmp_path / name).stat().st_size > 0
+    # LG-RHP again, alone, merged: the baseline's rows are kept, LG-RHP's replaced (not doubled)
+    assert main(["--families", "CS1", "--limit", "2", "--max-cycles", "2", "--methods", "LG-RHP", "--merge",
+                 "--out", str(tmp_path)]) == 0
+    merged = json.loads((tmp_path / "results.json").read_text())["results"]
+    assert merged["CS1/baseline 1-step PH"] == results["CS1/baseline 1-step PH"]
+    with open(tmp_path / "episodes.csv") as f:
+        assert sorted((e["terrain"], e["method"]) for e in csv.DictReader(f)) == sorted(
+            (e["terrain"], e["method"]) for e in episodes)
 
 
 def test_rates_on_the_episodes_the_ground_truth_walks():
