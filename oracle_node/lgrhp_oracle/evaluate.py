@@ -132,10 +132,13 @@ def add_walkable_rates(results: dict, episode_rows: list[dict]) -> None:
     """Per (family, method): success rates on the episodes (terrains) the ground truth walks
     without a failed cycle, when the ground truth was evaluated."""
     walked = {(r["family"], r["terrain"]) for r in episode_rows if r["method"] == GROUND_TRUTH and r["outcome"] != "fail"}
-    if not any(r["method"] == GROUND_TRUTH for r in episode_rows):
-        return
+    with_truth = {r["family"] for r in episode_rows if r["method"] == GROUND_TRUTH}
     for key, res in results.items():
         family, method = key.split("/")
+        for stale in ("walkable_episodes", "walkable_success_rate", "walkable_offline_success_rate"):
+            res.pop(stale, None)  # merged from an earlier run's results.json
+        if family not in with_truth:
+            continue
         rows = [r for r in episode_rows if r["family"] == family and r["method"] == method and (family, r["terrain"]) in walked]
         res["walkable_episodes"] = len(rows)
         res["walkable_success_rate"] = sum(r["outcome"] == "success" for r in rows) / max(1, len(rows))

@@ -63,7 +63,7 @@ def untrained_and_trained_loss(oracle: Oracle, x: np.ndarray, y: np.ndarray) -> 
 
 def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifest: Path | None,
           epochs: int = 300, patience: int = 30, lr: float = 1e-3, batch: int = 256, seed: int = 0,
-          log=print) -> tuple[Oracle, dict]:
+          weight_decay: float = 0.0, log=print) -> tuple[Oracle, dict]:
     import torch
 
     torch.manual_seed(seed)
@@ -81,7 +81,7 @@ def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifes
     xt = torch.as_tensor((x - in_mean) / in_std, dtype=torch.float32)
     yt = torch.as_tensor((y - out_mean) / out_std, dtype=torch.float32)
     net = make_network(x.shape[1])
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=weight_decay)
     lossf = torch.nn.MSELoss()
     tr_idx = np.flatnonzero(~val)
     va = torch.as_tensor(np.flatnonzero(val))

@@ -119,7 +119,9 @@ def test_rates_on_the_episodes_the_ground_truth_walks():
     rows = [{"family": "CS2", "terrain": f"CS2_{i:05d}", "method": m, "outcome": o}
             for m, os in outcomes.items() for i, o in enumerate(os)]
     results = {f"CS2/{m}": summarize([_episode([ONLINE])]) for m in outcomes}
-    add_walkable_rates(results, rows)
+    results["CS1/LG-RHP"] = summarize([_episode([ONLINE])])  # a family without the ground truth: no such rates
+    add_walkable_rates(results, rows + [{"family": "CS1", "terrain": "CS1_00004", "method": "LG-RHP", "outcome": "success"}])
+    assert "walkable_episodes" not in results["CS1/LG-RHP"]
     # the ground truth walks terrains 0 and 1 (late, but every cycle converged)
     lg = results["CS2/LG-RHP"]
     assert lg["walkable_episodes"] == 2 and lg["walkable_success_rate"] == 0.5 and lg["walkable_offline_success_rate"] == 0.5
