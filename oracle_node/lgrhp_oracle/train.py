@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_oracle.datagen import DATA_DIR
-from lgrhp_oracle.features import (FEATURE_SPEC_VERSION, OracleInput, input_features, input_size, mirrored_sample,
-                                   output_targets)
+from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, mirrored_sample, output_targets
 from lgrhp_oracle.model import Oracle, make_network, manifest_hash
 
 CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
@@ -53,12 +52,6 @@ def is_validation_seed(seed: int) -> bool:
     """The terrains held out for validation (early stopping): one in eight training seeds, fixed
     by seed so that a data set grown by more seeds keeps its validation terrains."""
     return seed % 10 == 3
-
-
-def untrained_and_trained_loss(oracle: Oracle, x: np.ndarray, y: np.ndarray) -> float:
-    """MSE of normalised outputs."""
-    pred = oracle.predict(x)
-    return float(np.mean(((pred - y) / oracle.out_std) ** 2))
 
 
 def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifest: Path | None,
@@ -128,12 +121,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=300)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--no-mirror", action="store_true", help="train without the left/right mirror images")
+    parser.add_argument("--seed", type=int, default=0, help="torch and shuffling seed (CS2's committed oracle: 2)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     for family in args.families:
         x, y, groups = load_samples(args.data, family, mirror=not args.no_mirror)
-        oracle, info = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs)
-        oracle.metadata["mirror_augmented"] = not args.no_mirror
+        oracle, info = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs, seed=args.seed)
+        oracle.metadata.update(mirror_augmented=not args.no_mirror, seed=args.seed,
+                               command=f"./lgrhp train --families {family} --seed {args.seed}" + " --no-mirror" * args.no_mirror)
         path = args.out / f"oracle_{family}.pt"
         oracle.save(path)
         (args.out / f"oracle_{family}.json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
