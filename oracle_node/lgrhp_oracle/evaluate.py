@@ -121,8 +121,9 @@ def format_tables(results: dict) -> str:
             f"{pct(r['episode_fail_rate'])} |" for (f, m), r in rows]
     walkable = [(f, m, r) for (f, m), r in rows if "walkable_episodes" in r]
     if walkable:
-        out += ["", f"Table V on the episodes the ground truth ({GROUND_TRUTH}, offline) walks: the oracle's share of the ceiling", "",
-                "| family | method | episodes | success | offline success (every cycle converged) |", "| --- | --- | --- | --- | --- |"]
+        out += ["", f"Table V on the episodes the {GROUND_TRUTH} walks offline (the ceiling of an oracle trained on it)", "",
+                "| family | method | episodes | success | offline success (every cycle converged) |",
+                "| --- | --- | --- | --- | --- |"]
         out += [f"| {f} | {m} | {r['walkable_episodes']} | {pct(r['walkable_success_rate'])} | "
                 f"{pct(r['walkable_offline_success_rate'])} |" for f, m, r in walkable]
     return "\n".join(out)

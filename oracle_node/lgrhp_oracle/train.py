@@ -1,7 +1,8 @@
 """Training one oracle per terrain family (``./lgrhp train``).
 
 Samples from the data set's shards become (features, targets) in the contact-foot frame;
-a fixed split by terrain seed (:func:`is_validation_seed`) gives training and validation sets; Adam on the MSE of the
+each sample is used with its left/right mirror image; a fixed split by terrain seed
+(:func:`is_validation_seed`) gives training and validation sets; Adam on the MSE of the
 normalised outputs with early stopping on the validation loss; the best network is saved
 with its metadata (:mod:`lgrhp_oracle.model`).
 """
@@ -56,7 +57,7 @@ def is_validation_seed(seed: int) -> bool:
 
 def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifest: Path | None,
           epochs: int = 300, patience: int = 30, lr: float = 1e-3, batch: int = 256, seed: int = 0,
-          weight_decay: float = 0.0, log=print) -> tuple[Oracle, dict]:
+          log=print) -> tuple[Oracle, dict]:
     import torch
 
     torch.manual_seed(seed)
@@ -74,7 +75,7 @@ def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifes
     xt = torch.as_tensor((x - in_mean) / in_std, dtype=torch.float32)
     yt = torch.as_tensor((y - out_mean) / out_std, dtype=torch.float32)
     net = make_network(x.shape[1])
-    opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=weight_decay)
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
     lossf = torch.nn.MSELoss()
     tr_idx = np.flatnonzero(~val)
     va = torch.as_tensor(np.flatnonzero(val))

@@ -126,7 +126,7 @@ def test_rates_on_the_episodes_the_ground_truth_walks():
     lg = results["CS2/LG-RHP"]
     assert lg["walkable_episodes"] == 2 and lg["walkable_success_rate"] == 0.5 and lg["walkable_offline_success_rate"] == 0.5
     assert results[f"CS2/{GROUND_TRUTH}"]["walkable_offline_success_rate"] == 1.0
-    assert "the ground truth" in format_tables(results)
+    assert GROUND_TRUTH + " walks offline" in format_tables(results)
     without = {"CS2/LG-RHP": summarize([_episode([ONLINE])])}
     add_walkable_rates(without, [r for r in rows if r["method"] == "LG-RHP"])
-    assert "walkable_episodes" not in without["CS2/LG-RHP"] and "the ground truth" not in format_tables(without)
+    assert "walkable_episodes" not in without["CS2/LG-RHP"] and "walks offline" not in format_tables(without)
