@@ -6,8 +6,8 @@ import pytest
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_oracle.features import (OUTPUT_SIZE, OracleInput, decode_outputs, input_features, input_size, mirrored_sample,
-                                   output_targets, reflect_surfaces)
+from lgrhp_oracle.features import (OUTPUT_SIZE, OracleInput, decode_outputs, input_features, input_from_start, input_size,
+                                   mirrored_sample, output_targets, reflect_surfaces)
 
 
 def _cycle_input(seed: int, swing: int = 0) -> tuple[OracleInput, np.ndarray, np.ndarray, np.ndarray]:
@@ -111,10 +111,7 @@ def test_ground_truth_of_the_mirrored_terrain_is_the_mirrored_ground_truth():
         report, result = loop.run_cycle(t, start, None)
         assert result is not None and result.converged, report.message
         plan = result.plan
-        inp = OracleInput(start.swing_foot, start.x0, np.array([start.foot_pos_w[LEFT], start.foot_pos_w[RIGHT]]),
-                          np.array([t.surface(start.foot_surface_ids[f]).vertices_w for f in (LEFT, RIGHT)]),
-                          np.array([t.surface(s).vertices_w for s in start.next_surface_ids[:4]]), start.goal_com_pos_w)
-        samples.append((inp, plan.state(plan.executed_end_knot), plan.foot_pos_w[2], plan.phase_durations_s[:3]))
+        samples.append((input_from_start(start, t, 4), plan.state(plan.executed_end_knot), plan.foot_pos_w[2], plan.phase_durations_s[:3]))
     expected = mirrored_sample(*samples[0])
     np.testing.assert_allclose(input_features(samples[1][0]), input_features(expected[0]), atol=1e-9)
     np.testing.assert_allclose(output_targets(*samples[1]), output_targets(*expected), atol=1e-5)
