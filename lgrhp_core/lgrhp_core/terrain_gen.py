@@ -101,10 +101,36 @@ def episode_window(terrain: Terrain) -> tuple[int, int]:
     fam = load_config()["terrain"]["families"].get(terrain.family, {})
     if "large_slope_deg" not in fam:
         return 0, terrain.episode_steps
-    landing_slopes = [terrain.surface(sid).slope_deg for _, sid in terrain.sequence[2:2 + terrain.episode_steps]]
-    large_cycle = int(np.argmax(landing_slopes))
-    first = max(0, large_cycle - int(fam["window_cycles_before"]))
+    first = max(0, large_slope_cycle(terrain) - int(fam["window_cycles_before"]))
     return first, min(int(fam["window_cycles"]), terrain.episode_steps - first)
+
+
+def large_slope_cycle(terrain: Terrain) -> int:
+    """The cycle whose step lands on the steepest surface of the episode (cycle c lands on
+    ``terrain.sequence[2 + c]``)."""
+    landing_slopes = [terrain.surface(sid).slope_deg for _, sid in terrain.sequence[2:2 + terrain.episode_steps]]
+    return int(np.argmax(landing_slopes))
+
+
+# Downhill directions of a slope relative to the foot that stands on it; the bins are 90 deg wide.
+DOWNHILL_DIRECTIONS = ("forward", "inward", "backward", "outward")
+
+
+def downhill_direction(terrain: Terrain, step_index: int) -> tuple[float, str]:
+    """Where the surface of ``terrain.sequence[step_index]`` slopes down, seen from its foot:
+    (azimuth [deg] of the downhill direction from +x, positive towards the foot's outside, i.e.
+    away from the other foot's column; its bin in :data:`DOWNHILL_DIRECTIONS`).
+
+    Why it matters: on a slope steeper than atan(mu) the contact force cannot be vertical, so
+    while that foot stands alone the CoM is pushed downhill; outward is away from the other foot.
+    """
+    foot, sid = terrain.sequence[step_index]
+    n = terrain.surface(sid).normal_w  # leans towards the downhill side
+    outward = 1.0 if foot == LEFT else -1.0  # left column at y > 0
+    azimuth = float(np.degrees(np.arctan2(outward * n[1], n[0])))
+    bins = {"forward": abs(azimuth) < 45.0, "outward": 45.0 <= azimuth < 135.0,
+            "inward": -135.0 < azimuth <= -45.0}
+    return azimuth, next((name for name, inside in bins.items() if inside), "backward")
 
 
 def cycle_start_surfaces(terrain: Terrain, cycle: int) -> tuple[dict[int, int], list[int]]:

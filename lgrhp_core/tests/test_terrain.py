@@ -139,3 +139,24 @@ def test_max_height_over_points():
     assert terrain.max_height_m(inner[:, :2]) == pytest.approx(inner[:, 2].max(), abs=1e-9)
     assert terrain.max_height_m(np.array([[-5.0, 0.3]])) == -np.inf
     assert generate_terrain("flat", 0).max_height_m(np.array([[0.1, 0.2], [1.0, -0.4]])) == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("foot", [LEFT, RIGHT])
+def test_downhill_direction_seen_from_the_foot(foot):
+    """A patch tilted about x leans to -y: inward for the left foot (its column is at y > 0),
+    outward for the right one; tilted about y it leans forward, about -y backward."""
+    from lgrhp_core.terrain_gen import downhill_direction, tilted_patch
+
+    terrain = generate_terrain("CS2", 0)
+    step_index = next(i for i in range(3, len(terrain.sequence)) if terrain.sequence[i][0] == foot)
+    sid = terrain.sequence[step_index][1]
+    centre = terrain.surface(sid).centre_w[:2]
+    side = "inward" if foot == LEFT else "outward"
+    expected = {0.0: (side, -90.0 if foot == LEFT else 90.0), np.pi: ({"inward": "outward", "outward": "inward"}[side], None),
+                np.pi / 2: ("forward", 0.0), -np.pi / 2: ("backward", None)}
+    for axis_angle, (direction, azimuth) in expected.items():
+        terrain.surfaces[sid] = tilted_patch(tuple(centre), 0.575, 1.0, np.radians(20.0), axis_angle, sid)
+        got_azimuth, got = downhill_direction(terrain, step_index)
+        assert got == direction, (axis_angle, got_azimuth)
+        if azimuth is not None:
+            assert got_azimuth == pytest.approx(azimuth, abs=1e-9)

@@ -13,6 +13,8 @@ With ``--methods ... ground-truth`` the 3-step-PH baseline (the data set's groun
 too: too slow to be online, its offline episodic success is the ceiling an oracle trained on it
 can reach (on CS2 some windows cannot be walked by it either), and Table V then also gives each
 method's success on the episodes the ground truth walks.
+On CS2 the episodes are also counted by where the large slope runs downhill, seen from its
+foot (forward, inward, backward, outward: :func:`lgrhp_core.terrain_gen.downhill_direction`).
 
 Online and offline: a late cycle still runs to convergence and the episode goes on (as in the
 paper), so the offline episode (no deadlines) is the same sequence of solves; one rollout
@@ -23,7 +25,8 @@ I/IV cycle-wise online and offline rates, II mean compute (oracle + TO) against 
 III mean and 95% confidence interval of the consecutive online cycles from an episode's start,
 V episodic success (every cycle online) / timeout (converged throughout, some late) / fail.
 Per-cycle and per-episode rows go to ``cycles.csv`` and ``episodes.csv``; plots of compute
-time against budget per cycle and of the success rates per method to ``*.png``.
+time against budget per cycle, of the success rates per method and, on CS2, of the success per
+downhill direction to ``*.png``.
 """
 from __future__ import annotations
 
@@ -34,7 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleStart
+from lgrhp_core.terrain_gen import DOWNHILL_DIRECTIONS, downhill_direction, large_slope_cycle
 
 EVALUATION_DIR = Path(__file__).resolve().parents[1] / "data" / "evaluation"
 STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
@@ -97,7 +102,7 @@ def summarize(episodes: list) -> dict:
     }
 
 
-def format_tables(results: dict) -> str:
+def format_tables(results: dict, episode_rows: list[dict] = ()) -> str:
     pct = lambda v: f"{100 * v:.1f}%"  # noqa: E731
     rows = [(key.split("/"), r) for key, r in results.items()]
     out = ["Tables I / IV: cycle-wise rates (online: converged within budget; offline: converged)", "",
@@ -126,7 +131,48 @@ def format_tables(results: dict) -> str:
                 "| --- | --- | --- | --- | --- |"]
         out += [f"| {f} | {m} | {r['walkable_episodes']} | {pct(r['walkable_success_rate'])} | "
                 f"{pct(r['walkable_offline_success_rate'])} |" for f, m, r in walkable]
+    by_direction = success_by_downhill(episode_rows)
+    if by_direction:
+        out += ["", "Table V by where the large slope runs downhill, seen from its foot (episodes succeeded / episodes;",
+                "outward: away from the other foot; in brackets: the episodes without a failed cycle)", "",
+                "| family | method | " + " | ".join(DOWNHILL_DIRECTIONS) + " |",
+                "| --- | --- | " + " | ".join("---" for _ in DOWNHILL_DIRECTIONS) + " |"]
+        out += [f"| {f} | {m} | " + " | ".join(f"{c['success']}/{c['episodes']} ({c['walked']})"
+                                              for c in counts.values()) + " |"
+                for (f, m), counts in by_direction.items()]
     return "\n".join(out)
+
+
+def add_large_slope_columns(episode_rows: list[dict], terrains: list) -> None:
+    """Give every episode row the steepest landing's slope and downhill direction
+    (``large_slope_deg``, ``downhill_azimuth_deg``, ``downhill_direction``) when its terrain is in
+    ``terrains`` and of a family with a large slope (CS2); blank otherwise."""
+    families = load_config()["terrain"]["families"]
+    geometry = {}
+    for terrain in terrains:
+        if "large_slope_deg" in families.get(terrain.family, {}):
+            step_index = 2 + large_slope_cycle(terrain)
+            azimuth, direction = downhill_direction(terrain, step_index)
+            geometry[terrain.name] = (round(terrain.surface(terrain.sequence[step_index][1]).slope_deg, 2),
+                                      round(azimuth, 1), direction)
+    for row in episode_rows:
+        row["large_slope_deg"], row["downhill_azimuth_deg"], row["downhill_direction"] = geometry.get(row["terrain"], ("", "", ""))
+
+
+def success_by_downhill(episode_rows) -> dict:
+    """{(family, method): {direction: {"episodes", "success", "walked"}}} over the rows with a
+    ``downhill_direction`` (``walked``: no failed cycle); empty when there are none."""
+    table: dict = {}
+    for row in episode_rows:
+        direction = row.get("downhill_direction", "")
+        if not direction:
+            continue
+        counts = table.setdefault((row["family"], row["method"]),
+                                  {d: {"episodes": 0, "success": 0, "walked": 0} for d in DOWNHILL_DIRECTIONS})
+        counts[direction]["episodes"] += 1
+        counts[direction]["success"] += row["outcome"] == "success"
+        counts[direction]["walked"] += row["outcome"] != "fail"
+    return table
 
 
 def add_walkable_rates(results: dict, episode_rows: list[dict]) -> None:
@@ -236,7 +282,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         writer.writerows(rows)
 
 
-def plot(out_dir: Path, cycle_rows: list[dict], results: dict) -> None:
+def plot(out_dir: Path, cycle_rows: list[dict], results: dict, episode_rows: list[dict] = ()) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -279,6 +325,26 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict) -> None:
     fig.savefig(out_dir / "success_rates.png", dpi=120)
     plt.close(fig)
 
+    by_direction = success_by_downhill(episode_rows)
+    if not by_direction:
+        return
+    fig, ax = plt.subplots(figsize=(7, 4))
+    width = 0.8 / len(by_direction)
+    for i, ((family, method), counts) in enumerate(by_direction.items()):
+        rates = [100 * c["success"] / max(1, c["episodes"]) for c in counts.values()]
+        ax.bar(np.arange(len(DOWNHILL_DIRECTIONS)) + i * width, rates, width, label=f"{family} {method}")
+    episodes = next(iter(by_direction.values()))
+    ax.set_xticks(np.arange(len(DOWNHILL_DIRECTIONS)) + 0.4 - width / 2,
+                  [f"{d}\n({episodes[d]['episodes']} episodes)" for d in DOWNHILL_DIRECTIONS])
+    ax.set_xlabel("where the large slope runs downhill, seen from its foot")
+    ax.set_ylabel("episodes all online [%]")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "success_by_downhill.png", dpi=120)
+    plt.close(fig)
+
 
 def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
@@ -309,7 +375,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.replot:
         with open(args.out / "cycles.csv") as f:
             rows = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in csv.DictReader(f)]
-        plot(args.out, rows, json.loads((args.out / "results.json").read_text())["results"])
+        with open(args.out / "episodes.csv") as f:
+            episode_rows = list(csv.DictReader(f))
+        plot(args.out, rows, json.loads((args.out / "results.json").read_text())["results"], episode_rows)
         return 0
     if args.terrains:
         terrains = [Terrain.load(p) for p in args.terrains]
@@ -352,7 +420,8 @@ def main(argv: list[str] | None = None) -> int:
             rows[:0] = [{k: (float(v) if k.endswith("_s") else v) for k, v in r.items()} for r in kept]
         command = f"{old.get('command', '')}; then {command}"
     add_walkable_rates(results, episode_rows)
-    tables = format_tables(results)
+    add_large_slope_columns(episode_rows, terrains)
+    tables = format_tables(results, episode_rows)
     print(tables)
     if skipped:
         print(f"\nskipped (the ground truth failed before the episode window): {', '.join(skipped)}")
@@ -363,6 +432,6 @@ def main(argv: list[str] | None = None) -> int:
     if cycle_rows:
         write_csv(args.out / "cycles.csv", cycle_rows)
         write_csv(args.out / "episodes.csv", episode_rows)
-        plot(args.out, cycle_rows, results)
-    print(f"\nwrote {args.out}/(tables.md, results.json, cycles.csv, episodes.csv, compute_vs_budget.png, success_rates.png)")
+        plot(args.out, cycle_rows, results, episode_rows)
+    print(f"\nwrote {args.out}/(tables.md, results.json, cycles.csv, episodes.csv, *.png)")
     return 0

@@ -130,3 +130,24 @@ def test_rates_on_the_episodes_the_ground_truth_walks():
     without = {"CS2/LG-RHP": summarize([_episode([ONLINE])])}
     add_walkable_rates(without, [r for r in rows if r["method"] == "LG-RHP"])
     assert "walkable_episodes" not in without["CS2/LG-RHP"] and "walks offline" not in format_tables(without)
+
+
+def test_episodes_counted_by_the_large_slopes_downhill_direction():
+    from lgrhp_core.terrain_gen import downhill_direction, large_slope_cycle
+    from lgrhp_oracle.evaluate import add_large_slope_columns, format_tables, success_by_downhill
+
+    terrains = [generate_terrain("CS2", s) for s in (4, 9, 14)] + [generate_terrain("CS1", 4)]
+    rows = [{"family": t.family, "terrain": t.name, "method": "LG-RHP", "outcome": o}
+            for t, o in zip(terrains, ["success", "fail", "timeout", "success"])]
+    rows.append({"family": "CS2", "terrain": "CS2_99999", "method": "LG-RHP", "outcome": "success"})  # not evaluated now
+    add_large_slope_columns(rows, terrains)
+    assert rows[3]["downhill_direction"] == "" and rows[4]["downhill_direction"] == ""
+    for row, terrain in zip(rows[:3], terrains):
+        assert row["downhill_direction"] == downhill_direction(terrain, 2 + large_slope_cycle(terrain))[1]
+        assert row["large_slope_deg"] >= 17.0
+    counts = success_by_downhill(rows)
+    assert list(counts) == [("CS2", "LG-RHP")]
+    cells = counts[("CS2", "LG-RHP")]
+    assert sum(c["episodes"] for c in cells.values()) == 3
+    assert sum(c["success"] for c in cells.values()) == 1 and sum(c["walked"] for c in cells.values()) == 2
+    assert "runs downhill" in format_tables({}, rows) and "runs downhill" not in format_tables({}, rows[3:4])
