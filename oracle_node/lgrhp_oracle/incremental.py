@@ -75,8 +75,11 @@ def recovery_episode(terrain, start, ground_truth: dict, loop):
     return episode
 
 
-def rollout_and_recover(task: RolloutTask) -> dict:
-    """One training terrain: the LG-RHP rollout and, if it failed, its recovery cycles."""
+def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path):
+    """LG-RHP with the oracle ``checkpoint``, offline, on a training terrain's episode window from
+    the ground truth's start, as far as the ground truth itself got.
+    Returns (terrain, ground-truth starts {cycle: CycleStart}, summary dict, Episode or None
+    when the ground truth never reached the window)."""
     import casadi  # noqa: F401 - first in the worker, as in datagen
     import torch
 
@@ -84,23 +87,36 @@ def rollout_and_recover(task: RolloutTask) -> dict:
     from lgrhp_oracle.model import load_oracle
     from lgrhp_oracle.predict import oracle_provider
     from lgrhp_planner.rhp import RhpLoop
-    from lgrhp_planner.to.formulation import baseline, lgrhp
+    from lgrhp_planner.to.formulation import lgrhp
 
     torch.set_num_threads(1)
-    t0 = time.time()
-    terrain = generate_terrain(task.family, task.seed)
-    ground_truth = shard_starts(terrain, Path(task.data_dir) / task.family / f"shard_{task.seed:05d}.npz")
+    terrain = generate_terrain(family, seed)
+    ground_truth = shard_starts(terrain, Path(data_dir) / family / f"shard_{seed:05d}.npz")
     first, count = episode_window(terrain)
-    summary = {"family": task.family, "seed": task.seed, "window": [first, count]}
+    summary = {"family": family, "seed": seed, "window": [first, count]}
     if first not in ground_truth:
         summary.update(skipped=f"the ground truth never reached cycle {first}")
-        return _finish(task, summary, None)
+        return terrain, ground_truth, summary, None
     last = min(first + count, max(ground_truth) + 1)  # where the ground truth itself stopped
-    oracle = load_oracle(Path(task.checkpoint), family=task.family)
+    oracle = load_oracle(Path(checkpoint), family=family)
     to = lgrhp().built()
     episode = RhpLoop(to.form, oracle_provider(oracle, terrain), online=False, compiled=to).run_episode(
         terrain, max_cycles=last, start=ground_truth[first])
-    summary.update(success=not episode.failed, cycles=len(episode.reports), stop_reason=episode.stop_reason)
+    summary.update(success=not episode.failed, cycles=len(episode.reports), stop_reason=episode.stop_reason,
+                   ground_truth_walks=first + count - 1 in ground_truth)
+    return terrain, ground_truth, summary, episode
+
+
+def rollout_and_recover(task: RolloutTask) -> dict:
+    """One training terrain: the LG-RHP rollout and, if it failed, its recovery cycles."""
+    from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.to.formulation import baseline
+
+    t0 = time.time()
+    terrain, ground_truth, summary, episode = window_rollout(task.family, task.seed, Path(task.checkpoint),
+                                                             Path(task.data_dir))
+    if episode is None:
+        return _finish(task, summary, None)
     cols = None
     if episode.failed:
         base = baseline(3).built()
@@ -128,6 +144,31 @@ def _finish(task: RolloutTask, summary: dict, cols: dict | None) -> dict:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary) + "\n")  # written last: its presence marks the task done
     return summary
+
+
+def _validation_window(task: tuple) -> dict:
+    family, seed, checkpoint, data_dir = task
+    return window_rollout(family, seed, Path(checkpoint), Path(data_dir))[2]
+
+
+def validation_episodes(checkpoint: Path, family: str, data_dir: Path, workers: int) -> dict:
+    """The oracle's LG-RHP episodes on the validation terrains (training seeds held out by
+    :func:`lgrhp_oracle.train.is_validation_seed`), as in :func:`run_iteration`:
+    {"episodes", "succeeded", "ground_truth_walks"}."""
+    from tqdm import tqdm
+
+    from lgrhp_oracle.executors import LocalPoolExecutor
+    from lgrhp_oracle.train import is_validation_seed
+
+    tasks = [(family, s, str(checkpoint), str(data_dir)) for s in training_seeds(data_dir, family) if is_validation_seed(s)]
+    rolled = []
+    with tqdm(total=len(tasks), desc=f"{family} validation episodes", unit="terrain") as bar:
+        for summary in LocalPoolExecutor(workers, spawn=True).map_unordered(_validation_window, tasks):
+            if "success" in summary:
+                rolled.append(summary)
+            bar.update(1)
+    return {"episodes": len(rolled), "succeeded": sum(r["success"] for r in rolled),
+            "ground_truth_walks": sum(r["ground_truth_walks"] for r in rolled)}
 
 
 def training_seeds(data_dir: Path, family: str) -> list[int]:

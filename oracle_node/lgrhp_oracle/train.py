@@ -5,6 +5,10 @@ each sample is used with its left/right mirror image; a fixed split by terrain s
 (:func:`is_validation_seed`) gives training and validation sets; Adam on the MSE of the
 normalised outputs with early stopping on the validation loss; the best network is saved
 with its metadata (:mod:`lgrhp_oracle.model`).
+
+With several ``--seeds`` one network is trained per seed and the one whose LG-RHP walks the
+most episodes of the validation terrains is kept (ties: the lower validation loss). The
+training seed alone moves CS2's validation episodes by about a tenth, more than the loss shows.
 """
 from __future__ import annotations
 
@@ -122,16 +126,41 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=300)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--no-mirror", action="store_true", help="train without the left/right mirror images")
-    parser.add_argument("--seed", type=int, default=0, help="torch and shuffling seed (CS2's committed oracle: 2)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0],
+                        help="torch and shuffling seeds; with several, keep the oracle whose LG-RHP walks the most "
+                             "validation episodes (offline rollouts, about 1 min per seed and family on 2 workers)")
+    parser.add_argument("--workers", type=int, default=2, help="parallel validation rollouts")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     for family in args.families:
         x, y, groups = load_samples(args.data, family, mirror=not args.no_mirror)
-        oracle, info = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs, seed=args.seed)
-        oracle.metadata.update(mirror_augmented=not args.no_mirror, seed=args.seed,
-                               command=f"./lgrhp train --families {family} --seed {args.seed}" + " --no-mirror" * args.no_mirror)
+        command = (f"./lgrhp train --families {family} --seeds {' '.join(map(str, args.seeds))}"
+                   + " --no-mirror" * args.no_mirror)
         path = args.out / f"oracle_{family}.pt"
+        candidates = []
+        for seed in args.seeds:
+            oracle, _ = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs, seed=seed)
+            oracle.metadata.update(mirror_augmented=not args.no_mirror, seed=seed, command=command)
+            if len(args.seeds) == 1:
+                candidates.append((oracle, None))
+                break
+            from lgrhp_oracle.incremental import validation_episodes
+
+            candidate_path = args.out / f"oracle_{family}_seed{seed}.pt"
+            oracle.save(candidate_path)
+            episodes = validation_episodes(candidate_path, family, args.data, args.workers)
+            candidate_path.unlink()
+            print(f"{family} seed {seed}: LG-RHP walks {episodes['succeeded']} of {episodes['episodes']} validation "
+                  f"episodes (the ground truth {episodes['ground_truth_walks']}), validation loss "
+                  f"{oracle.metadata['val_loss_best']:.4f}")
+            candidates.append((oracle, episodes))
+        if len(candidates) > 1:
+            for oracle, episodes in candidates:
+                oracle.metadata["seed_selection"] = {str(o.metadata["seed"]): {**e, "val_loss": o.metadata["val_loss_best"]}
+                                                     for o, e in candidates}
+            candidates.sort(key=lambda c: (-c[1]["succeeded"], c[0].metadata["val_loss_best"]))
+        oracle = candidates[0][0]
         oracle.save(path)
         (args.out / f"oracle_{family}.json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
-        print(f"wrote {path}")
+        print(f"wrote {path} (seed {oracle.metadata['seed']})")
     return 0
