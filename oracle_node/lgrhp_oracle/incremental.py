@@ -75,9 +75,10 @@ def recovery_episode(terrain, start, ground_truth: dict, loop):
     return episode
 
 
-def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path):
+def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path, whole_window: bool = False):
     """LG-RHP with the oracle ``checkpoint``, offline, on a training terrain's episode window from
-    the ground truth's start, as far as the ground truth itself got.
+    the ground truth's start, as far as the ground truth itself got (``whole_window``: to the
+    window's end, as the evaluation walks it).
     Returns (terrain, ground-truth starts {cycle: CycleStart}, summary dict, Episode or None
     when the ground truth never reached the window)."""
     import casadi  # noqa: F401 - first in the worker, as in datagen
@@ -97,7 +98,7 @@ def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path):
     if first not in ground_truth:
         summary.update(skipped=f"the ground truth never reached cycle {first}")
         return terrain, ground_truth, summary, None
-    last = min(first + count, max(ground_truth) + 1)  # where the ground truth itself stopped
+    last = first + count if whole_window else min(first + count, max(ground_truth) + 1)  # where the ground truth stopped
     oracle = load_oracle(Path(checkpoint), family=family)
     to = lgrhp().built()
     episode = RhpLoop(to.form, oracle_provider(oracle, terrain), online=False, compiled=to).run_episode(
@@ -148,13 +149,13 @@ def _finish(task: RolloutTask, summary: dict, cols: dict | None) -> dict:
 
 def _validation_window(task: tuple) -> dict:
     family, seed, checkpoint, data_dir = task
-    return window_rollout(family, seed, Path(checkpoint), Path(data_dir))[2]
+    return window_rollout(family, seed, Path(checkpoint), Path(data_dir), whole_window=True)[2]
 
 
 def validation_episodes(checkpoint: Path, family: str, data_dir: Path, workers: int) -> dict:
     """The oracle's LG-RHP episodes on the validation terrains (training seeds held out by
-    :func:`lgrhp_oracle.train.is_validation_seed`), as in :func:`run_iteration`:
-    {"episodes", "succeeded", "ground_truth_walks"}."""
+    :func:`lgrhp_oracle.train.is_validation_seed`), each walked to the end of its window as the
+    evaluation does: {"episodes", "succeeded", "ground_truth_walks"}."""
     from tqdm import tqdm
 
     from lgrhp_oracle.executors import LocalPoolExecutor
