@@ -331,13 +331,16 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict, episode_rows: lis
     fig, ax = plt.subplots(figsize=(7, 4))
     width = 0.8 / len(by_direction)
     for i, ((family, method), counts) in enumerate(by_direction.items()):
-        rates = [100 * c["success"] / max(1, c["episodes"]) for c in counts.values()]
-        ax.bar(np.arange(len(DOWNHILL_DIRECTIONS)) + i * width, rates, width, label=f"{family} {method}")
+        at = np.arange(len(DOWNHILL_DIRECTIONS)) + i * width
+        walked = [100 * c["walked"] / max(1, c["episodes"]) for c in counts.values()]
+        bars = ax.bar(at, walked, width, alpha=0.3)  # light: no failed cycle (offline success)
+        ax.bar(at, [100 * c["success"] / max(1, c["episodes"]) for c in counts.values()], width,
+               color=bars.patches[0].get_facecolor()[:3], label=f"{family} {method}")
     episodes = next(iter(by_direction.values()))
     ax.set_xticks(np.arange(len(DOWNHILL_DIRECTIONS)) + 0.4 - width / 2,
                   [f"{d}\n({episodes[d]['episodes']} episodes)" for d in DOWNHILL_DIRECTIONS])
     ax.set_xlabel("where the large slope runs downhill, seen from its foot")
-    ax.set_ylabel("episodes all online [%]")
+    ax.set_ylabel("episodes all online (dark) / without a failed cycle (light) [%]", fontsize=8)
     ax.set_ylim(0, 105)
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
