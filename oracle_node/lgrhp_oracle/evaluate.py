@@ -318,12 +318,7 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict, episode_rows: lis
         ax.bar(np.arange(len(keys)) + i * width, [100 * results[k][metric] for k in keys], width, label=label)
     ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2, [k.replace("/", "\n") for k in keys], fontsize=8)
     ax.set_ylabel("%")
-    ax.set_ylim(0, 105)
-    ax.legend(fontsize=8)
-    ax.grid(True, axis="y", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out_dir / "success_rates.png", dpi=120)
-    plt.close(fig)
+    _save_percent_bars(plt, fig, ax, out_dir / "success_rates.png")
 
     by_direction = success_by_downhill(episode_rows)
     if not by_direction:
@@ -341,11 +336,15 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict, episode_rows: lis
                   [f"{d}\n({episodes[d]['episodes']} episodes)" for d in DOWNHILL_DIRECTIONS])
     ax.set_xlabel("where the large slope runs downhill, seen from its foot")
     ax.set_ylabel("episodes all online (dark) / without a failed cycle (light) [%]", fontsize=8)
+    _save_percent_bars(plt, fig, ax, out_dir / "success_by_downhill.png")
+
+
+def _save_percent_bars(plt, fig, ax, path: Path) -> None:
     ax.set_ylim(0, 105)
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out_dir / "success_by_downhill.png", dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
