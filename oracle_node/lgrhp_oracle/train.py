@@ -155,9 +155,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{oracle.metadata['val_loss_best']:.4f}")
             candidates.append((oracle, episodes))
         if len(candidates) > 1:
-            for oracle, episodes in candidates:
-                oracle.metadata["seed_selection"] = {str(o.metadata["seed"]): {**e, "val_loss": o.metadata["val_loss_best"]}
-                                                     for o, e in candidates}
+            selection = {str(o.metadata["seed"]): {**e, "val_loss": o.metadata["val_loss_best"]} for o, e in candidates}
+            for candidate, _ in candidates:
+                candidate.metadata["seed_selection"] = selection
             candidates.sort(key=lambda c: (-c[1]["succeeded"], c[0].metadata["val_loss_best"]))
         oracle = candidates[0][0]
         oracle.save(path)
