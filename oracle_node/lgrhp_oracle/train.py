@@ -141,18 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         for seed in args.seeds:
             oracle, _ = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs, seed=seed)
             oracle.metadata.update(mirror_augmented=not args.no_mirror, seed=seed, command=command)
-            if len(args.seeds) == 1:
-                candidates.append((oracle, None))
-                break
-            from lgrhp_oracle.incremental import validation_episodes
-
-            candidate_path = args.out / f"oracle_{family}_seed{seed}.pt"
-            oracle.save(candidate_path)
-            episodes = validation_episodes(candidate_path, family, args.data, args.workers)
-            candidate_path.unlink()
-            print(f"{family} seed {seed}: LG-RHP walks {episodes['succeeded']} of {episodes['episodes']} validation "
-                  f"episodes (the ground truth {episodes['ground_truth_walks']}), validation loss "
-                  f"{oracle.metadata['val_loss_best']:.4f}")
+            episodes = _validation_episodes(oracle, family, args) if len(args.seeds) > 1 else None
             candidates.append((oracle, episodes))
         if len(candidates) > 1:
             selection = {str(o.metadata["seed"]): {**e, "val_loss": o.metadata["val_loss_best"]} for o, e in candidates}
@@ -164,3 +153,20 @@ def main(argv: list[str] | None = None) -> int:
         (args.out / f"oracle_{family}.json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
         print(f"wrote {path} (seed {oracle.metadata['seed']})")
     return 0
+
+
+def _validation_episodes(oracle: Oracle, family: str, args: argparse.Namespace) -> dict:
+    """The candidate's LG-RHP episodes on the validation terrains (it is saved for the rollout
+    workers, then removed)."""
+    from lgrhp_oracle.incremental import validation_episodes
+
+    path = args.out / f"oracle_{family}_seed{oracle.metadata['seed']}.pt"
+    oracle.save(path)
+    try:
+        episodes = validation_episodes(path, family, args.data, args.workers)
+    finally:
+        path.unlink()
+    print(f"{family} seed {oracle.metadata['seed']}: LG-RHP walks {episodes['succeeded']} of {episodes['episodes']} "
+          f"validation episodes (the ground truth {episodes['ground_truth_walks']}), validation loss "
+          f"{oracle.metadata['val_loss_best']:.4f}")
+    return episodes
