@@ -41,7 +41,57 @@ def report_summary(reports: list) -> str:
     return "\n".join(lines)
 
 
-FALL_COM_ERROR_M = 0.2  # the controller's default fall_com_error_m
+def step_starts(bag: str | Path, topic: str = "/lgrhp/step_start") -> list:
+    """The controller's step boundaries as lgrhp_core.cycle.StepStart, in recording order."""
+    from lgrhp_core.ros_conversions import step_start_from_msg
+    from lgrhp_msgs.msg import StepStart as StepStartMsg
+    from rclpy.serialization import deserialize_message
+
+    return [step_start_from_msg(deserialize_message(m.data, StepStartMsg))
+            for m in BagReader(Path(bag)).messages(topics=[topic])]
+
+
+def loop_summary(bag: str | Path) -> dict:
+    """The closed loop's outcome per planned cycle: ``cycles`` [{cycle, status, deadline_s,
+    ready_time_s, executed}], and the counts: ``planned``, ``on_time`` (ONLINE), ``timeouts``,
+    ``failed``, ``executed`` steps, ``fallbacks`` [(t, cycle, reason)]."""
+    from lgrhp_core.cycle import EXECUTING, FALLBACK, FAILED, ONLINE, TIMEOUT
+
+    reports = cycle_reports(bag)
+    steps = step_starts(bag)
+    executed_at = {}
+    for s in steps:
+        if s.mode == EXECUTING:
+            executed_at.setdefault(s.executed_cycle, []).append(s.stamp_s)
+    rows = []
+    for r in reports:
+        ran = any(abs(t - r.deadline_s) < 0.01 for t in executed_at.get(r.cycle, [])) if r.deadline_s else False
+        rows.append({"cycle": r.cycle, "status": r.status_name, "budget_s": r.time_budget_s, "compute_s": r.total_time_s,
+                     "deadline_s": r.deadline_s, "ready_time_s": r.ready_time_s, "executed": ran})
+    return {
+        "cycles": rows, "planned": len(reports),
+        "on_time": sum(r.status == ONLINE for r in reports), "timeouts": sum(r.status == TIMEOUT for r in reports),
+        "failed": sum(r.status == FAILED for r in reports), "executed": sum(s.mode == EXECUTING for s in steps),
+        "fallbacks": [(s.stamp_s, s.executed_cycle, s.reason) for s in steps if s.mode == FALLBACK],
+    }
+
+
+def format_loop(summary: dict) -> str:
+    n = summary["planned"]
+    if not n:
+        return "closed loop: no cycle planned"
+    lines = [f"closed loop: {summary['on_time']} of {n} cycles on time ({100 * summary['on_time'] / n:.1f}%), "
+             f"{summary['timeouts']} missed their deadline, {summary['failed']} failed; "
+             f"{summary['executed']} steps executed, {len(summary['fallbacks'])} fallbacks"]
+    lines += [f"  fallback at t = {t:.3f} s (cycle {c}): {why}" for t, c, why in summary["fallbacks"][:10]]
+    return "\n".join(lines)
+
+
+def fall_com_error_m() -> float:
+    """The controller's fall criterion (config ``controller.fall_com_error_m``)."""
+    from lgrhp_core.config import load_config
+
+    return float(load_config()["controller"]["fall_com_error_m"])
 
 
 def _messages(bag: str | Path, topic: str, msg_type):
@@ -107,7 +157,7 @@ def tracking_summary(bag: str | Path) -> dict:
         "com_rms_m": float(np.sqrt(np.mean(com_err[walking] ** 2))) if walking.any() else float("nan"),
         "com_max_m": float(com_err[walking].max()) if walking.any() else float("nan"),
         "landing_errors_m": landings,
-        "fell": bool((com_err >= FALL_COM_ERROR_M).any()),
+        "fell": bool((com_err > fall_com_error_m()).any()),
         "qp_time_mean_s": float(s["qp_time_s"].mean()) if len(s["t"]) else float("nan"),
         "sim_time_s": float(s["t"][-1]) if len(s["t"]) else 0.0,
         "real_time_factor": float(rtf[-1][1].data) if rtf else float("nan"),
@@ -147,6 +197,12 @@ def bag_report(bag: str | Path, out_dir: str | Path) -> str:
     lines += [f"| {r.cycle} | {names.get(r.status, r.status)} | {r.time_budget_s:.3f} | {r.oracle_time_s:.4f} | "
               f"{r.solve_time_s:.3f} | {r.total_time_s:.3f} | {100 * r.total_time_s / max(r.time_budget_s, 1e-9):.1f}% | "
               f"{r.iterations} |" for r in reports]
+    loop = loop_summary(bag)
+    if any(row["deadline_s"] for row in loop["cycles"]):
+        lines += ["", "## Closed loop", "", format_loop(loop), "",
+                  "| cycle | status | deadline [s] | plan ready [s] | executed |", "| --- | --- | --- | --- | --- |"]
+        lines += [f"| {row['cycle']} | {row['status']} | {row['deadline_s']:.3f} | "
+                  f"{row['ready_time_s']:.3f} | {'yes' if row['executed'] else 'no'} |" for row in loop["cycles"]]
     summary = tracking_summary(bag)
     lines += ["", "## Tracking", "", format_tracking(summary)]
     if summary["landing_errors_m"]:

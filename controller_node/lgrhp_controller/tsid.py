@@ -181,6 +181,14 @@ class WholeBodyController:
             return None, status
         return x.copy(), status
 
+    def centroidal_state(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """x = [c, c_dot, L] (9,) of the FULL model at (q (nq,), v (nv,)): CoM, its velocity and
+        the angular momentum about it, world frame (what the planner plans from; the QP's model
+        has the arms locked at the posture)."""
+        pin, d = self._pin, self.full_data
+        pin.computeCentroidalMomentum(self.model, d, q, v)
+        return np.concatenate((d.com[0], d.hg.linear / self.mass_kg, d.hg.angular))
+
     def update_state(self, q: np.ndarray, v: np.ndarray) -> tuple[dict, np.ndarray]:
         """Kinematics and dynamics at (q, v) for the next :meth:`compute` with ``state_updated``;
         returns the sole poses {foot: (pos, rot)} and the CoM (3,) (what a reference needs)."""

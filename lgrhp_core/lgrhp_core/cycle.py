@@ -32,6 +32,10 @@ class CycleStart:
     next_surface_ids: list[int]
     time_budget_s: float
     goal_com_pos_w: np.ndarray
+    # simulated times [s] in the graph's closed loop (0 offline): the measurement the cycle plans
+    # from, and its deadline = when its step starts (time_budget_s = deadline_s - stamp_s)
+    stamp_s: float = 0.0
+    deadline_s: float = 0.0
 
 
 @dataclass
@@ -52,6 +56,11 @@ class CycleReport:
     iterations: int
     cost: float
     message: str = ""
+    # simulated times [s] in the graph's closed loop (0 offline): the cycle's measurement, its
+    # deadline (when its step starts) and when its plan became usable (0: no plan)
+    start_time_s: float = 0.0
+    deadline_s: float = 0.0
+    ready_time_s: float = 0.0
 
     @property
     def status_name(self) -> str:
@@ -82,3 +91,47 @@ class LocalObjective:
         t = np.asarray(self.phase_durations_s)
         if np.any(t < lo - 1e-6) or np.any(t > hi + 1e-6):  # the solver may relax bounds by ~1e-8
             raise ValueError(f"local objective: phase durations {np.round(t, 3)} outside the bounds {duration_bounds.tolist()}")
+
+
+EXECUTING, STANDING, FALLBACK = 0, 1, 2
+STEP_MODE_NAMES = {EXECUTING: "EXECUTING", STANDING: "STANDING", FALLBACK: "FALLBACK"}
+
+
+@dataclass
+class StepStart:
+    """A step boundary of the controller (mirrors lgrhp_msgs/StepStart): the measured state at
+    ``stamp_s`` and what happens next. ``measured_x`` (9,) = [c, c_dot, L] world frame;
+    ``sole_pos_w`` {foot: (3,)}, ``sole_rot_w`` {foot: (3, 3)}: the measured sole frames;
+    ``surface_ids`` {foot: id}; ``plan_cycle`` -1: nothing to plan."""
+
+    stamp_s: float
+    mode: int
+    executed_cycle: int
+    plan_cycle: int
+    swing_foot: int
+    deadline_s: float
+    measured_x: np.ndarray
+    sole_pos_w: dict[int, np.ndarray]
+    sole_rot_w: dict[int, np.ndarray]
+    surface_ids: dict[int, int]
+    reason: str = ""
+
+    @property
+    def mode_name(self) -> str:
+        return STEP_MODE_NAMES.get(self.mode, str(self.mode))
+
+    def validate(self) -> None:
+        """Raise ValueError naming the fault: an unknown mode or foot, NaN, a deadline before the stamp."""
+        if self.mode not in STEP_MODE_NAMES:
+            raise ValueError(f"step start: unknown mode {self.mode}")
+        if self.swing_foot not in (0, 1):
+            raise ValueError(f"step start: unknown swing foot {self.swing_foot}")
+        arrays = [("measured state", self.measured_x)] + [(f"sole {f}", v) for f, v in self.sole_pos_w.items()] \
+            + [(f"sole rotation {f}", v) for f, v in self.sole_rot_w.items()]
+        for name, arr in arrays:
+            if not np.all(np.isfinite(np.asarray(arr, dtype=float))):
+                raise ValueError(f"step start at t = {self.stamp_s:.3f} s: {name} holds NaN or infinite values")
+        if not (np.isfinite(self.stamp_s) and np.isfinite(self.deadline_s)):
+            raise ValueError("step start: non-finite stamp or deadline")
+        if self.plan_cycle >= 0 and self.deadline_s <= self.stamp_s:
+            raise ValueError(f"step start: deadline {self.deadline_s:.3f} s is not after its stamp {self.stamp_s:.3f} s")

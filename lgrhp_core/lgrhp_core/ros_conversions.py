@@ -11,6 +11,14 @@ def stamp_to_s(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def s_to_stamp(t_s: float):
+    """Seconds as a builtin_interfaces/Time (rounded to the nanosecond)."""
+    from builtin_interfaces.msg import Time
+
+    sec, nanosec = divmod(int(round(float(t_s) * 1e9)), 1_000_000_000)
+    return Time(sec=int(sec), nanosec=int(nanosec))
+
+
 def point(p) -> "object":
     from geometry_msgs.msg import Point
 
@@ -97,10 +105,9 @@ def cycle_start_to_msg(start, stamp=None):
                         left_foot_pos_w=point(start.foot_pos_w[LEFT]), right_foot_pos_w=point(start.foot_pos_w[RIGHT]),
                         left_surface_id=int(start.foot_surface_ids[LEFT]), right_surface_id=int(start.foot_surface_ids[RIGHT]),
                         next_surface_ids=[int(s) for s in start.next_surface_ids], time_budget_s=float(start.time_budget_s),
-                        goal_com_pos_w=point(start.goal_com_pos_w))
+                        goal_com_pos_w=point(start.goal_com_pos_w), deadline=s_to_stamp(start.deadline_s))
     msg.header.frame_id = "world"
-    if stamp is not None:
-        msg.header.stamp = stamp
+    msg.header.stamp = stamp if stamp is not None else s_to_stamp(start.stamp_s)
     return msg
 
 
@@ -112,10 +119,12 @@ def cycle_start_from_msg(msg):
                       foot_pos_w={LEFT: xyz(msg.left_foot_pos_w), RIGHT: xyz(msg.right_foot_pos_w)},
                       foot_surface_ids={LEFT: int(msg.left_surface_id), RIGHT: int(msg.right_surface_id)},
                       next_surface_ids=[int(s) for s in msg.next_surface_ids], time_budget_s=float(msg.time_budget_s),
-                      goal_com_pos_w=xyz(msg.goal_com_pos_w))
+                      goal_com_pos_w=xyz(msg.goal_com_pos_w), stamp_s=stamp_to_s(msg.header.stamp),
+                      deadline_s=stamp_to_s(msg.deadline))
 
 
-def objective_to_msg(cycle: int, swing_foot: int, objective, surface, inference_time_s: float, stamp=None):
+def objective_to_msg(cycle: int, swing_foot: int, objective, surface, inference_time_s: float, stamp=None,
+                     deadline_s: float = 0.0):
     from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg
 
     a1, a2 = surface.coords_from_point(objective.contact_pos_w)
@@ -123,7 +132,7 @@ def objective_to_msg(cycle: int, swing_foot: int, objective, surface, inference_
                             contact_pos_w=point(objective.contact_pos_w), target_surface_id=int(surface.surface_id),
                             a1=float(a1), a2=float(a2),
                             phase_durations_s=[float(t) for t in objective.phase_durations_s],
-                            inference_time_s=float(inference_time_s))
+                            inference_time_s=float(inference_time_s), deadline=s_to_stamp(deadline_s))
     msg.header.frame_id = "world"
     if stamp is not None:
         msg.header.stamp = stamp
@@ -145,7 +154,9 @@ def report_to_msg(report, stamp=None):
         swing_foot=int(report.swing_foot), status=int(report.status), time_budget_s=float(report.time_budget_s),
         oracle_time_s=float(report.oracle_time_s), solve_time_s=float(report.solve_time_s),
         total_time_s=float(report.total_time_s), solver=report.solver, solver_status=report.solver_status,
-        iterations=int(report.iterations), cost=float(report.cost), message=report.message)
+        iterations=int(report.iterations), cost=float(report.cost), message=report.message,
+        cycle_start_time=s_to_stamp(report.start_time_s), deadline=s_to_stamp(report.deadline_s),
+        ready_time=s_to_stamp(report.ready_time_s))
     if stamp is not None:
         msg.header.stamp = stamp
     return msg
@@ -157,16 +168,21 @@ def report_from_msg(msg):
     return CycleReport(cycle=msg.cycle, method=msg.method, horizon_steps=msg.horizon_steps, swing_foot=msg.swing_foot,
                        status=msg.status, time_budget_s=msg.time_budget_s, oracle_time_s=msg.oracle_time_s,
                        solve_time_s=msg.solve_time_s, total_time_s=msg.total_time_s, solver=msg.solver,
-                       solver_status=msg.solver_status, iterations=msg.iterations, cost=msg.cost, message=msg.message)
+                       solver_status=msg.solver_status, iterations=msg.iterations, cost=msg.cost, message=msg.message,
+                       start_time_s=stamp_to_s(msg.cycle_start_time), deadline_s=stamp_to_s(msg.deadline),
+                       ready_time_s=stamp_to_s(msg.ready_time))
 
 
-def plan_to_msg(plan, cycle: int, method: str, stamp=None):
+def plan_to_msg(plan, cycle: int, method: str, stamp=None, start_time_s: float = 0.0, ready_time_s: float = 0.0):
+    """``start_time_s``: when its executed step starts (the cycle's deadline), ``ready_time_s``:
+    when it became usable (simulated times; the header is stamped with the ready time unless
+    ``stamp`` is given)."""
     from lgrhp_msgs.msg import CentroidalPlan
 
     msg = CentroidalPlan()
     msg.header.frame_id = "world"
-    if stamp is not None:
-        msg.header.stamp = stamp
+    msg.header.stamp = stamp if stamp is not None else s_to_stamp(ready_time_s)
+    msg.start_time, msg.ready_time = s_to_stamp(start_time_s), s_to_stamp(ready_time_s)
     msg.cycle, msg.method, msg.swing_foot, msg.mass_kg = int(cycle), method, int(plan.swing_foot), float(plan.mass_kg)
     msg.num_steps, msg.num_executed_steps, msg.knots_per_phase = int(plan.num_steps), int(plan.num_executed_steps), int(plan.knots_per_phase)
     msg.phase_durations_s = plan.phase_durations_s.astype(float).tolist()
@@ -223,3 +239,56 @@ def plan_from_msg(msg):
         if not np.all(np.isfinite(getattr(plan, name))):
             raise PlanMessageError(f"plan of cycle {msg.cycle}: {name} holds NaN or infinite values")
     return plan
+
+
+def step_start_to_msg(step):
+    from lgrhp_msgs.msg import StepStart as StepStartMsg
+
+    msg = StepStartMsg(mode=int(step.mode), executed_cycle=int(step.executed_cycle), plan_cycle=int(step.plan_cycle),
+                       swing_foot=int(step.swing_foot), deadline=s_to_stamp(step.deadline_s), reason=step.reason,
+                       measured=state_to_msg(step.measured_x),
+                       left_surface_id=int(step.surface_ids[0]), right_surface_id=int(step.surface_ids[1]))
+    msg.header.frame_id = "world"
+    msg.header.stamp = s_to_stamp(step.stamp_s)
+    for foot, pose in ((0, msg.left_sole_w), (1, msg.right_sole_w)):
+        p = step.sole_pos_w[foot]
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+        qx, qy, qz, qw = _quat_xyzw(step.sole_rot_w[foot])
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
+    return msg
+
+
+def step_start_from_msg(msg):
+    """Rebuild a StepStart and validate it (ValueError naming the fault: NaN, unknown mode or
+    foot, a deadline before its stamp, a zero quaternion)."""
+    from lgrhp_core.cycle import StepStart
+
+    rot = {}
+    for foot, pose in ((0, msg.left_sole_w), (1, msg.right_sole_w)):
+        o = pose.orientation
+        quat = np.array([o.x, o.y, o.z, o.w], dtype=float)
+        norm = np.linalg.norm(quat)
+        if not np.isfinite(norm) or norm < 1e-6:
+            raise ValueError(f"step start: sole {foot} orientation is not a rotation ({quat})")
+        rot[foot] = _rotation_from_xyzw(quat / norm)
+    step = StepStart(stamp_s=stamp_to_s(msg.header.stamp), mode=int(msg.mode), executed_cycle=int(msg.executed_cycle),
+                     plan_cycle=int(msg.plan_cycle), swing_foot=int(msg.swing_foot), deadline_s=stamp_to_s(msg.deadline),
+                     measured_x=state_from_msg(msg.measured),
+                     sole_pos_w={0: xyz(msg.left_sole_w.position), 1: xyz(msg.right_sole_w.position)}, sole_rot_w=rot,
+                     surface_ids={0: int(msg.left_surface_id), 1: int(msg.right_surface_id)}, reason=msg.reason)
+    step.validate()
+    return step
+
+
+def _quat_xyzw(rot) -> tuple[float, float, float, float]:
+    import pinocchio as pin
+
+    q = pin.Quaternion(np.asarray(rot, dtype=float))
+    return float(q.x), float(q.y), float(q.z), float(q.w)
+
+
+def _rotation_from_xyzw(quat) -> np.ndarray:
+    import pinocchio as pin
+
+    x, y, z, w = (float(v) for v in quat)
+    return pin.Quaternion(w, x, y, z).toRotationMatrix()

@@ -1,4 +1,4 @@
-"""Where the robot stands at the start of an episode, shared by planner and simulator."""
+"""Where the robot stands at the start of an episode, shared by planner, oracle and simulator."""
 from __future__ import annotations
 
 import numpy as np
@@ -26,3 +26,19 @@ def initial_feet(terrain: Terrain) -> tuple[dict[int, np.ndarray], dict[int, int
         guess[2] = (surf.offset_m - surf.normal_w[:2] @ guess[:2]) / surf.normal_w[2]
         feet[foot], surfaces[foot] = guess, sid
     return feet, surfaces
+
+
+def initial_start(terrain: Terrain):
+    """The CycleStart of cycle 0 offline: both feet on their start surfaces (:func:`initial_feet`),
+    the CoM above their midpoint at the reference height, at rest; the budget is the nominal step."""
+    from lgrhp_core.config import load_config
+    from lgrhp_core.cycle import CycleStart
+
+    talos = load_talos()
+    feet, surfaces = initial_feet(terrain)
+    mid = 0.5 * (feet[LEFT] + feet[RIGHT])
+    x0 = np.r_[mid + np.array([0, 0, talos.reference_com_height_m()]), np.zeros(6)]
+    first_foot = terrain.sequence[2][0] if len(terrain.sequence) > 2 else LEFT
+    nominal = float(sum(load_config()["planner"]["nominal_phase_durations_s"]))
+    return CycleStart(0, first_foot, x0, feet, surfaces, [sid for _, sid in terrain.sequence[2:]], nominal,
+                      terrain.goal_com_pos_w.copy())

@@ -5,6 +5,7 @@
 # phase_durations_s[q] / knots_per_phase (forward Euler). With S planned steps there are
 # 3 S phases and num_knots = 3 S knots_per_phase + 1.
 
+# header.stamp: ready_time
 std_msgs/Header header
 
 uint32 cycle
@@ -12,12 +13,18 @@ string method                       # "lgrhp" or "baseline"
 uint8 swing_foot                    # CycleReport.LEFT/RIGHT: the foot that swings in step 0
 float64 mass_kg                     # [kg] the robot mass the plan was computed with
 
+# Simulated times. knot_times_s count from start_time. A plan is executed only if ready_time <=
+# start_time (zero times: an offline plan, not placed on the robot's timeline).
+builtin_interfaces/Time start_time  # when its executed step starts: the cycle's deadline
+builtin_interfaces/Time ready_time  # when it became usable: synchronized mode, the cycle's start + its
+                                    # compute time (charged as simulated time); realtime, when published
+
 uint32 num_steps                    # S: executed step + prediction horizon
 uint32 num_executed_steps           # steps of this plan that are executed (1)
 uint32 knots_per_phase              # N_k
 float64[] phase_durations_s         # [s] 3 S values: pre-swing, swing, landing of each step
 
-float64[] knot_times_s              # [s] num_knots values, from 0 (the cycle's start)
+float64[] knot_times_s              # [s] num_knots values, from 0 (= start_time)
 geometry_msgs/Point[] com_pos_w     # [m] num_knots
 geometry_msgs/Vector3[] com_vel_w   # [m/s] num_knots
 geometry_msgs/Vector3[] ang_mom_w   # [kg m^2/s] num_knots, about the CoM

@@ -1,7 +1,8 @@
 # Sent by the planner at the start of each RHP cycle on /lgrhp/cycle_start: the state the
 # cycle plans from, asking the oracle for the local objective of that cycle.
 
-# header.stamp: when the cycle started; header.frame_id = "world".
+# header.stamp: the simulated time of the measurement the cycle plans from (its StepStart);
+# header.frame_id = "world".
 std_msgs/Header header
 
 uint32 cycle                       # cycle index within the episode, from 0
@@ -18,5 +19,6 @@ uint32 right_surface_id            # Terrain.surfaces index the right foot stand
 # surface the swing foot lands on in this cycle.
 uint32[] next_surface_ids
 
-float64 time_budget_s              # [s] the deadline of this cycle (duration of the executed motion)
+float64 time_budget_s              # [s] deadline - header.stamp (the duration of the motion under execution)
+builtin_interfaces/Time deadline   # simulated time by which the plan must be ready; its step starts then
 geometry_msgs/Point goal_com_pos_w # [m] the episode's CoM goal, world frame

@@ -1,7 +1,7 @@
 # The oracle's answer for one cycle on /lgrhp/local_objective: the local objective
 # (x*, p*, T*) the short-horizon TO is pulled toward.
 
-# header.frame_id = "world"
+# header.stamp: the simulated time it was published; header.frame_id = "world"
 std_msgs/Header header
 
 uint32 cycle                        # the CycleStart.cycle this answers
@@ -19,3 +19,4 @@ float64 a2
 
 float64[3] phase_durations_s        # [s] T*: pre-swing, swing, landing
 float64 inference_time_s            # [s] wall-clock time of the oracle's prediction
+builtin_interfaces/Time deadline    # the cycle's deadline (CycleStart.deadline), when its step starts

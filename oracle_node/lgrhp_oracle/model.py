@@ -18,6 +18,14 @@ from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OUTPUT_SIZE
 HIDDEN_LAYERS = 4
 HIDDEN_UNITS = 256
 
+#: at inference, an input whose spread in the training data is below this (in its own unit: m,
+#: m/s, kg m^2/s) is taken as constant: the CS1 data's angular momentum spreads by 1e-6, so
+#: solver noise of 1e-5 in a start state would be 10 standard deviations off
+INPUT_STD_FLOOR = 1e-3
+#: and a normalised input beyond this many standard deviations is clipped to it: a state outside
+#: the data's range gets the objective of the nearest state the oracle knows, not an extrapolation
+INPUT_CLIP_STD = 5.0
+
 
 class CheckpointError(RuntimeError):
     """A missing, corrupt or mismatched oracle checkpoint."""
@@ -52,7 +60,8 @@ class Oracle:
     def predict(self, features: np.ndarray) -> np.ndarray:
         import torch
 
-        x = (np.atleast_2d(features) - self.in_mean) / self.in_std
+        x = (np.atleast_2d(features) - self.in_mean) / np.maximum(self.in_std, INPUT_STD_FLOOR)
+        x = np.clip(x, -INPUT_CLIP_STD, INPUT_CLIP_STD)
         with torch.no_grad():
             y = self.network(torch.as_tensor(x, dtype=torch.float32)).numpy()
         return y * self.out_std + self.out_mean

@@ -4,7 +4,9 @@ It loads the checkpoint of the terrain's family when a terrain arrives (paramete
 ``checkpoint_dir``, default the committed ``oracle_node/data/checkpoints``, or an explicit
 ``checkpoint`` file) and warms it up on the terrain's start state; only then does it subscribe
 to the cycle starts, so a planner that waits for a listener knows the oracle is ready. Bad input (NaN state, unknown surface, no terrain or checkpoint yet)
-is logged and gets no objective; the node keeps running.
+is logged and gets no objective; the node keeps running. Each objective carries its cycle's
+deadline (copied from the cycle start) and is stamped with the node's clock (simulated time
+with ``use_sim_time``).
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ def make_oracle_node():
     from lgrhp_oracle.model import CheckpointError, load_oracle
     from lgrhp_oracle.predict import predict_objective
     from lgrhp_oracle.train import CHECKPOINT_DIR
-    from lgrhp_planner.rhp import initial_start
+    from lgrhp_core.stance import initial_start
 
     torch.set_num_threads(1)  # shares the cores with the solver and the simulator
 
@@ -76,7 +78,7 @@ def make_oracle_node():
                 return
             surface = self.terrain.surface(start.next_surface_ids[0])
             self.pub.publish(conv.objective_to_msg(start.cycle, start.swing_foot, objective, surface, elapsed,
-                                                   self.get_clock().now().to_msg()))
+                                                   self.get_clock().now().to_msg(), deadline_s=start.deadline_s))
 
     return OracleNode()
 

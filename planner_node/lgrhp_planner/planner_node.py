@@ -1,163 +1,289 @@
-"""planner_node: runs the RHP cycle loop in the graph.
+"""planner_node (``lgrhp-planner``): the RHP cycles of the graph.
 
-It takes the terrain (latched /lgrhp/terrain), announces each cycle's start on
-/lgrhp/cycle_start, for LG-RHP waits for the oracle's /lgrhp/local_objective of that cycle
-(the wait counts against the budget), solves, and publishes /lgrhp/plan and
-/lgrhp/cycle_report. An invalid terrain or a bad objective is logged and reported FAILED;
-the node keeps running and plans again when a new terrain arrives.
+Closed loop (``loop`` = 'closed', the default of ``./lgrhp run``): the controller announces
+every step boundary on ``/lgrhp/step_start`` with the robot's measured state. For each one that
+asks for a cycle, the planner builds the cycle's start from the measurement
+(:mod:`lgrhp_planner.online`), for LG-RHP announces it on ``/lgrhp/cycle_start`` and waits for
+the oracle's ``/lgrhp/local_objective``, solves the TO with the time left to the cycle's deadline
+as its wall-time limit, and publishes ``/lgrhp/plan`` (stamped with its execution start = the
+deadline, and the time it became usable) and ``/lgrhp/cycle_report``. Time left:
 
-Parameters: ``method`` ('lgrhp' or 'baseline'), ``prediction_steps`` (baseline PH length, 1),
-``online`` (true: enforce deadlines), ``max_cycles`` (0 = the terrain's episode steps),
-``eps`` (< 0: the terrain family's), ``oracle_timeout_s`` (10: give up waiting for an
-objective), ``exit_when_done`` (false: exit 0 after the first episode, ending a graph run),
-``wait_for_subscribers_s`` (0: how long to wait for the recorder on the plan/report topics,
-and, for LG-RHP, for the oracle, before the first cycle).
+- ``sim_mode`` 'synchronized': the cycle's budget minus its compute time so far (oracle + TO,
+  wall clock), which is charged as simulated time: the plan is usable at stamp + compute time;
+- 'realtime': the deadline minus the simulated time now (``/clock``).
+
+A plan ready after its deadline is still published and reported TIMEOUT; the controller does
+not execute it. The planner subscribes to the step starts only when it is ready (TO built,
+terrain received, for LG-RHP the oracle listening), so the controller, which waits for a
+listener before its first command, starts the run only then.
+
+Open loop (``loop`` = 'open', ``./lgrhp run --no-sim``): every cycle is chained from the previous
+plan's end state as in the paper's offline study (:meth:`RhpLoop.run_episode`), budgets compared
+after the fact; ``exit_when_done`` ends the run after the episode.
+
+Bad input (an invalid terrain, a step start with NaN, an unknown surface, a cycle that is not the
+next one, a stale step start, a bad objective) is logged; a cycle that cannot be planned is
+reported FAILED, so the controller falls back at its deadline; the node keeps running.
+
+Parameters: ``method`` ('lgrhp' | 'baseline'), ``prediction_steps`` (baseline PH length, 1),
+``loop`` ('closed' | 'open'), ``sim_mode`` ('synchronized' | 'realtime'), ``max_cycles``
+(open loop: 0 = the terrain's episode steps), ``eps`` (< 0: the terrain family's),
+``oracle_timeout_s`` (open loop: give up waiting for an objective), ``exit_when_done``,
+``wait_for_subscribers_s`` (how long to wait for the recorder on the plan/report topics and,
+for LG-RHP, for the oracle, before planning).
 """
 from __future__ import annotations
 
 import sys
 import time
 
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from lgrhp_core import ros_conversions as conv
+from lgrhp_core.cycle import FAILED, TIMEOUT, CycleReport
+from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
+from lgrhp_core.terrain import TerrainError
+from lgrhp_msgs.msg import CentroidalPlan, CycleReport as CycleReportMsg, CycleStart as CycleStartMsg
+from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg, StepStart as StepStartMsg, Terrain as TerrainMsg
+from lgrhp_planner.online import StartError, start_from_step
+from lgrhp_planner.rhp import RhpLoop
+from lgrhp_planner.to.formulation import baseline, lgrhp
+
 TOPIC_TERRAIN = "/lgrhp/terrain"
+TOPIC_STEP_START = "/lgrhp/step_start"
 TOPIC_CYCLE_START = "/lgrhp/cycle_start"
 TOPIC_OBJECTIVE = "/lgrhp/local_objective"
 TOPIC_PLAN = "/lgrhp/plan"
 TOPIC_REPORT = "/lgrhp/cycle_report"
 
+#: plans are published this long before the time-left limit runs out (DDS delivery) [s]
+DELIVERY_MARGIN_S = 0.005
 
-def make_planner():
-    import rclpy
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from lgrhp_core import ros_conversions as conv
-    from lgrhp_core.cycle import FAILED, CycleReport
-    from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
-    from lgrhp_core.terrain import TerrainError
-    from lgrhp_msgs.msg import CentroidalPlan, CycleReport as CycleReportMsg, CycleStart as CycleStartMsg
-    from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg, Terrain as TerrainMsg
-    from lgrhp_planner.rhp import RhpLoop
-    from lgrhp_planner.to.formulation import baseline, lgrhp
+class Planner(Node):
+    RESEND_PERIOD_S = 0.5
 
-    class Planner(Node):
-        RESEND_PERIOD_S = 0.5
-
-        def __init__(self) -> None:
-            super().__init__("planner")
-            self.method = self.declare_parameter("method", "lgrhp").value
-            ph = int(self.declare_parameter("prediction_steps", 1).value)
-            self.online = bool(self.declare_parameter("online", True).value)
-            self.max_cycles = int(self.declare_parameter("max_cycles", 0).value)
-            eps = float(self.declare_parameter("eps", -1.0).value)
-            self.oracle_timeout_s = float(self.declare_parameter("oracle_timeout_s", 10.0).value)
-            self.exit_when_done = bool(self.declare_parameter("exit_when_done", False).value)
-            self.wait_for_subscribers_s = float(self.declare_parameter("wait_for_subscribers_s", 0.0).value)
-            if self.method == "lgrhp":
-                form = lgrhp()
-            elif self.method == "baseline":
-                form = baseline(ph)
-            else:
-                self.get_logger().error(f"unknown method {self.method!r} (expected 'lgrhp' or 'baseline')")
+    def __init__(self) -> None:
+        super().__init__("planner")
+        self.method = self.declare_parameter("method", "lgrhp").value
+        ph = int(self.declare_parameter("prediction_steps", 1).value)
+        self.loop_mode = self.declare_parameter("loop", "closed").value
+        self.sim_mode = self.declare_parameter("sim_mode", "synchronized").value
+        self.online = bool(self.declare_parameter("online", True).value)
+        self.max_cycles = int(self.declare_parameter("max_cycles", 0).value)
+        eps = float(self.declare_parameter("eps", -1.0).value)
+        self.oracle_timeout_s = float(self.declare_parameter("oracle_timeout_s", 10.0).value)
+        self.exit_when_done = bool(self.declare_parameter("exit_when_done", False).value)
+        self.wait_for_subscribers_s = float(self.declare_parameter("wait_for_subscribers_s", 0.0).value)
+        for name, value, allowed in (("method", self.method, ("lgrhp", "baseline")), ("loop", self.loop_mode, ("closed", "open")),
+                                     ("sim_mode", self.sim_mode, ("synchronized", "realtime"))):
+            if value not in allowed:
+                self.get_logger().error(f"unknown {name} {value!r} (expected one of {', '.join(allowed)})")
                 raise SystemExit(2)
-            self.get_logger().info(f"building the {form.name} TO")
-            self.loop = RhpLoop(form, objective_provider=self._wait_for_objective if self.method == "lgrhp" else None,
-                                online=self.online, eps=eps if eps >= 0 else None)
-            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(TerrainMsg, TOPIC_TERRAIN, self._on_terrain, latched)
-            self.create_subscription(LocalObjectiveMsg, TOPIC_OBJECTIVE, self._on_objective, 10)
-            self.pub_start = self.create_publisher(CycleStartMsg, TOPIC_CYCLE_START, 10)
-            self.pub_plan = self.create_publisher(CentroidalPlan, TOPIC_PLAN, 10)
-            self.pub_report = self.create_publisher(CycleReportMsg, TOPIC_REPORT, 10)
-            self.pending_terrain = None
-            self.objectives: dict[int, object] = {}
-            self.episodes_done = 0
-            self.get_logger().info(f"ready ({form.name}, {self.loop.to.num_variables} variables, "
-                                   f"{self.loop.to.num_constraints} constraints); waiting for a terrain")
+        form = lgrhp() if self.method == "lgrhp" else baseline(ph)
+        self.get_logger().info(f"building the {form.name} TO")
+        self.loop = RhpLoop(form, objective_provider=self._wait_for_objective if self.method == "lgrhp" else None,
+                            online=self.online, eps=eps if eps >= 0 else None)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(TerrainMsg, TOPIC_TERRAIN, self._on_terrain, latched)
+        self.create_subscription(LocalObjectiveMsg, TOPIC_OBJECTIVE, self._on_objective, 10)
+        self.pub_start = self.create_publisher(CycleStartMsg, TOPIC_CYCLE_START, 10)
+        self.pub_plan = self.create_publisher(CentroidalPlan, TOPIC_PLAN, 10)
+        self.pub_report = self.create_publisher(CycleReportMsg, TOPIC_REPORT, 10)
+        self.step_sub = None
+        self.pending_terrain = None
+        self.terrain = None
+        self.pending_steps: list = []
+        self.objectives: dict[int, object] = {}
+        self.episodes_done = 0
+        self._reset_episode()
+        self.get_logger().info(f"ready ({form.name}, {self.loop.to.num_variables} variables, "
+                               f"{self.loop.to.num_constraints} constraints, {self.loop_mode} loop); waiting for a terrain")
 
-        def _on_terrain(self, msg) -> None:
-            self.pending_terrain = msg
+    def _reset_episode(self) -> None:
+        self.plans: dict[int, tuple[float, object]] = {}  # cycle -> (start time [s], plan) of the plans published
+        self.results: dict[int, object] = {}              # cycle -> SolveResult (warm starts)
+        self.last_step_stamp_s = -1.0
+        self._time_left = None
 
-        def _on_objective(self, msg) -> None:
-            self.objectives[int(msg.cycle)] = msg
+    # --- inputs ------------------------------------------------------------------------
+    def _on_terrain(self, msg) -> None:
+        self.pending_terrain = msg
 
-        def _stamp(self):
-            return self.get_clock().now().to_msg()
+    def _on_objective(self, msg) -> None:
+        self.objectives[int(msg.cycle)] = msg
 
-        def _wait_for_objective(self, start):
-            """Announce the cycle and spin until the oracle answers it (or time runs out)."""
-            t0 = time.perf_counter()
-            self.objectives.pop(start.cycle, None)
-            self.pub_start.publish(conv.cycle_start_to_msg(start, self._stamp()))
-            last_sent = t0
-            while start.cycle not in self.objectives:
-                now = time.perf_counter()
-                if now - last_sent > self.RESEND_PERIOD_S:
-                    # an oracle that joined after the announcement (discovery is not instant, and
-                    # cycle starts are not latched) gets it again; the wait still counts
-                    self.pub_start.publish(conv.cycle_start_to_msg(start, self._stamp()))
-                    last_sent = now
-                if now - t0 > self.oracle_timeout_s:
-                    self.get_logger().error(f"cycle {start.cycle}: no local objective within {self.oracle_timeout_s} s")
-                    return None, time.perf_counter() - t0
-                rclpy.spin_once(self, timeout_sec=0.002)
-            msg = self.objectives.pop(start.cycle)
-            return conv.objective_from_msg(msg), time.perf_counter() - t0
+    def _on_step_start(self, msg) -> None:
+        self.pending_steps.append(msg)
 
-        def _publish(self, report, plan) -> None:
-            if plan is not None:
-                self.pub_plan.publish(conv.plan_to_msg(plan, report.cycle, report.method, self._stamp()))
-            self.pub_report.publish(conv.report_to_msg(report, self._stamp()))
-            line = (f"cycle {report.cycle}: {report.status_name} ({report.solver_status}, {report.iterations} it, "
-                    f"solve {report.solve_time_s:.3f} s + oracle {report.oracle_time_s:.3f} s / budget {report.time_budget_s:.2f} s)")
-            if report.status == FAILED:
-                self.get_logger().error(line + f": {report.message}")
-            else:
-                self.get_logger().info(line)
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
 
-        def _wait_for_subscribers(self) -> None:
-            """Give the recorder up to wait_for_subscribers_s to subscribe to the plan, report
-            (and cycle start) topics, so that no cycle goes unrecorded, and, for LG-RHP, the oracle
-            to listen to the cycle starts (it subscribes once its checkpoint is ready)."""
-            end = time.monotonic() + self.wait_for_subscribers_s
-            pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == "lgrhp" else [])
-            while time.monotonic() < end and not (all(RECORDER_NODE in subscriber_names(self, p.topic_name) for p in pubs)
-                                                  and self._oracle_listens()):
-                rclpy.spin_once(self, timeout_sec=0.05)
+    # --- the oracle --------------------------------------------------------------------
+    def _wait_for_objective(self, start):
+        """Announce the cycle and spin until the oracle answers it, or the time left (closed
+        loop) or ``oracle_timeout_s`` (open loop) runs out."""
+        t0 = time.perf_counter()
+        self.objectives.pop(start.cycle, None)
+        self.pub_start.publish(conv.cycle_start_to_msg(start, None if start.stamp_s else self.get_clock().now().to_msg()))
+        last_sent = t0
+        while start.cycle not in self.objectives or self.objectives[start.cycle].deadline != conv.s_to_stamp(start.deadline_s):
+            now = time.perf_counter()
+            if now - last_sent > self.RESEND_PERIOD_S:
+                # an oracle that joined after the announcement (discovery is not instant, and
+                # cycle starts are not latched) gets it again; the wait still counts
+                self.pub_start.publish(conv.cycle_start_to_msg(start, None if start.stamp_s else self.get_clock().now().to_msg()))
+                last_sent = now
+            left = self._time_left() if self._time_left is not None else self.oracle_timeout_s - (now - t0)
+            if left <= 0:
+                self.get_logger().error(f"cycle {start.cycle}: no local objective in time")
+                return None, time.perf_counter() - t0
+            rclpy.spin_once(self, timeout_sec=0.002)
+        msg = self.objectives.pop(start.cycle)
+        return conv.objective_from_msg(msg), time.perf_counter() - t0
 
-        def _oracle_listens(self) -> bool:
-            """LG-RHP: a node other than the recorder listens to the cycle starts (the oracle)."""
-            return self.method != "lgrhp" or bool(subscriber_names(self, TOPIC_CYCLE_START) - {RECORDER_NODE})
+    # --- outputs -----------------------------------------------------------------------
+    def _publish(self, report, plan, start_time_s: float = 0.0) -> None:
+        if plan is not None:
+            self.pub_plan.publish(conv.plan_to_msg(plan, report.cycle, report.method,
+                                                   None if report.ready_time_s else self.get_clock().now().to_msg(),
+                                                   start_time_s=start_time_s, ready_time_s=report.ready_time_s))
+        self.pub_report.publish(conv.report_to_msg(report, self.get_clock().now().to_msg()))
+        line = (f"cycle {report.cycle}: {report.status_name} ({report.solver_status}, {report.iterations} it, "
+                f"solve {report.solve_time_s:.3f} s + oracle {report.oracle_time_s:.3f} s / budget {report.time_budget_s:.2f} s)")
+        if report.deadline_s:
+            line += f", deadline {report.deadline_s:.3f} s" + (f", ready {report.ready_time_s:.3f} s" if report.ready_time_s else "")
+        if report.status == FAILED:
+            self.get_logger().error(line + f": {report.message}")
+        elif report.status == TIMEOUT:
+            self.get_logger().warning(line + (f": {report.message}" if report.message else ""))
+        else:
+            self.get_logger().info(line)
 
-        def step(self) -> bool:
-            """Run an episode if a terrain is pending; returns False once the node should exit."""
-            if self.pending_terrain is None:
+    def _failed(self, cycle: int, message: str, start_time_s: float = 0.0, deadline_s: float = 0.0) -> CycleReport:
+        return CycleReport(cycle, self.loop.form.name, self.loop.to.sch.num_steps, 0, FAILED, max(deadline_s - start_time_s, 0.0),
+                           0.0, 0.0, 0.0, self.loop.form.solver, "not_solved", 0, float("nan"), message,
+                           start_time_s=start_time_s, deadline_s=deadline_s)
+
+    # --- start-up ----------------------------------------------------------------------
+    def _wait_for_subscribers(self) -> None:
+        """Give the recorder up to wait_for_subscribers_s to subscribe to the plan, report
+        (and cycle start) topics, so that no cycle goes unrecorded, and, for LG-RHP, the oracle
+        to listen to the cycle starts (it subscribes once its checkpoint is ready)."""
+        end = time.monotonic() + self.wait_for_subscribers_s
+        pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == "lgrhp" else [])
+        while time.monotonic() < end and not (all(RECORDER_NODE in subscriber_names(self, p.topic_name) for p in pubs)
+                                              and self._oracle_listens()):
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    def _oracle_listens(self) -> bool:
+        """LG-RHP: a node other than the recorder listens to the cycle starts (the oracle)."""
+        return self.method != "lgrhp" or bool(subscriber_names(self, TOPIC_CYCLE_START) - {RECORDER_NODE})
+
+    def _take_terrain(self) -> bool:
+        msg, self.pending_terrain = self.pending_terrain, None
+        try:
+            terrain = conv.terrain_from_msg(msg)
+        except TerrainError as exc:
+            self.get_logger().error(f"invalid terrain '{msg.name}': {exc}")
+            self._publish(self._failed(0, f"invalid terrain: {exc}"), None)
+            return False
+        self.terrain = terrain
+        self._reset_episode()
+        self._wait_for_subscribers()
+        return True
+
+    # --- the loop ----------------------------------------------------------------------
+    def step(self) -> bool:
+        """Handle a pending terrain or step start; returns False once the node should exit."""
+        if self.pending_terrain is not None:
+            if not self._take_terrain():
                 return True
-            msg, self.pending_terrain = self.pending_terrain, None
-            try:
-                terrain = conv.terrain_from_msg(msg)
-            except TerrainError as exc:
-                self.get_logger().error(f"invalid terrain '{msg.name}': {exc}")
-                self._publish(CycleReport(0, self.loop.form.name, self.loop.to.sch.num_steps, 0, FAILED, 0.0, 0.0, 0.0, 0.0,
-                                          self.loop.form.solver, "not_solved", 0, float("nan"), f"invalid terrain: {exc}"), None)
-                return True
-            self._wait_for_subscribers()
-            self.get_logger().info(f"planning terrain {terrain.name} ({terrain.episode_steps} steps)")
-            episode = self.loop.run_episode(terrain, max_cycles=self.max_cycles or None, on_cycle=self._publish)
-            self.get_logger().info(f"episode ended: {episode.stop_reason}")
-            self.episodes_done += 1
-            return not self.exit_when_done
+            if self.loop_mode == "open":
+                return self._open_loop_episode()
+            if self.step_sub is None:
+                self.step_sub = self.create_subscription(StepStartMsg, TOPIC_STEP_START, self._on_step_start, 10)
+            self.get_logger().info(f"terrain {self.terrain.name}: planning each step start on {TOPIC_STEP_START}")
+        while self.pending_steps and self.pending_terrain is None:
+            self._closed_loop_cycle(self.pending_steps.pop(0))
+        return True
 
-    return Planner()
+    def _open_loop_episode(self) -> bool:
+        terrain = self.terrain
+        self.get_logger().info(f"planning terrain {terrain.name} open loop ({terrain.episode_steps} steps)")
+        episode = self.loop.run_episode(terrain, max_cycles=self.max_cycles or None, on_cycle=self._publish)
+        self.get_logger().info(f"episode ended: {episode.stop_reason}")
+        self.episodes_done += 1
+        return not self.exit_when_done
+
+    def _closed_loop_cycle(self, msg) -> None:
+        """Plan the cycle a step start asks for, within its deadline."""
+        t_wall0 = time.perf_counter()
+        cycle, deadline_s, stamp_s = int(msg.plan_cycle), conv.stamp_to_s(msg.deadline), conv.stamp_to_s(msg.header.stamp)
+        if self.terrain is None:
+            return
+        try:
+            step = conv.step_start_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"rejected a step start: {exc}")
+            if cycle >= 0:
+                self._publish(self._failed(cycle, f"bad step start: {exc}", stamp_s, deadline_s), None)
+            return
+        if step.stamp_s <= self.last_step_stamp_s:
+            self.get_logger().error(f"ignored a stale step start (t = {step.stamp_s:.3f} s, the last was "
+                                    f"t = {self.last_step_stamp_s:.3f} s)")
+            return
+        self.last_step_stamp_s = step.stamp_s
+        if step.plan_cycle < 0:
+            return
+        executing = None
+        if step.executed_cycle >= 0 and step.mode == 0:
+            entry = self.plans.get(step.executed_cycle)
+            executing = entry[1] if entry is not None and abs(entry[0] - step.stamp_s) < 0.05 else None
+        try:
+            start = start_from_step(step, self.terrain, executing)
+        except StartError as exc:
+            self.get_logger().error(f"cycle {cycle}: {exc}")
+            self._publish(self._failed(cycle, str(exc), stamp_s, deadline_s), None)
+            return
+        budget = start.time_budget_s
+        if self.sim_mode == "synchronized":
+            # compute time is charged as simulated time: the time left is the budget minus it
+            self._time_left = lambda: budget - (time.perf_counter() - t_wall0) - DELIVERY_MARGIN_S
+        else:
+            self._time_left = lambda: deadline_s - self._sim_now_s() - DELIVERY_MARGIN_S
+        try:
+            report, result = self.loop.run_cycle(self.terrain, start, self.results.get(cycle - 2), time_left=self._time_left)
+        finally:
+            self._time_left = None
+        compute_s = time.perf_counter() - t_wall0
+        report.ready_time_s = stamp_s + compute_s if self.sim_mode == "synchronized" else self._sim_now_s()
+        if report.ready_time_s > deadline_s and report.status != FAILED:
+            report.status = TIMEOUT
+        self.results[cycle] = result
+        plan = result.plan if result is not None and result.converged else None
+        if plan is not None:
+            self.plans[cycle] = (deadline_s, plan)
+        else:
+            report.ready_time_s = 0.0
+        self._publish(report, plan, start_time_s=deadline_s)
+
+    def _sim_now_s(self) -> float:
+        """The simulated time now: the node's clock (``use_sim_time``: the last /clock) after
+        taking what has arrived."""
+        rclpy.spin_once(self, timeout_sec=0.0)
+        return self._now_s()
 
 
 def main() -> None:
-    import rclpy
     from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=sys.argv)
     node = None
     try:
-        node = make_planner()
+        node = Planner()
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.05)
             if not node.step():

@@ -1,18 +1,21 @@
 """The receding-horizon cycle loop with time budgets.
 
-Each cycle plans from the terminal state of the previous cycle's executed step (the paper's
-assumption that execution tracks the plan), executes one step, and reports:
+Two ways to run cycles:
 
-- time budget: the duration of the motion being executed while this cycle computes, i.e. the
-  previous cycle's executed step (cycle 0: the nominal step duration);
-- oracle time, solve time (wall clock), total = oracle + solve;
-- status ONLINE (converged, total within budget), TIMEOUT (converged, but late), FAILED.
+- :meth:`RhpLoop.run_episode` (the paper's offline study, ``./lgrhp evaluate``, and the graph's
+  ``--no-sim`` planning): each cycle plans from the terminal state of the previous cycle's
+  executed step (execution assumed to track the plan). The budget is the duration of the
+  previous cycle's executed step (cycle 0: the nominal step); a late cycle still runs to
+  convergence, as in the paper, and is counted TIMEOUT after the fact.
+- :meth:`RhpLoop.run_cycle` with ``time_left`` (the graph's closed loop, :mod:`lgrhp_planner.online`):
+  the oracle wait and the TO get only the time left to the cycle's deadline; a solve that the
+  deadline stops, or one that converges after it, is TIMEOUT.
 
-Offline mode has no deadline (a converged cycle is ONLINE). In online mode a late cycle still
-runs to convergence, as in the paper, so the episode goes on; it is counted TIMEOUT. An
-episode stops at the first FAILED cycle or when the terrain's episode steps are walked.
-Each cycle warm-starts from the solution of two cycles before (same swing foot), translated
-to the new start, and from the nominal guess when there is none.
+Statuses: ONLINE (converged in time), TIMEOUT (late), FAILED (no solution). Offline mode
+(``online=False``) has no deadline: a converged cycle is ONLINE. An episode stops at the first
+FAILED cycle or when the terrain's episode steps are walked. Each cycle warm-starts from the
+solution of two cycles before (same swing foot), translated to the new start, and from the
+nominal guess when there is none.
 """
 from __future__ import annotations
 
@@ -26,8 +29,7 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective, phase_duration_bounds
 from lgrhp_core.plan import Plan
-from lgrhp_core.stance import initial_feet
-from lgrhp_core.talos import load_talos
+from lgrhp_core.stance import initial_start  # noqa: F401  (re-exported: the offline cycle 0)
 from lgrhp_core.terrain import Terrain
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
 from lgrhp_planner.to.problem import CycleProblem
@@ -49,19 +51,6 @@ class Episode:
     @property
     def failed(self) -> bool:
         return any(r.status == FAILED for r in self.reports)
-
-
-def initial_start(terrain: Terrain) -> CycleStart:
-    """Both feet on their start surfaces (sole centres half the reference foot spacing from the
-    start surfaces' shared edge line), CoM above their midpoint at the reference height, at rest."""
-    talos = load_talos()
-    feet, surfaces = initial_feet(terrain)
-    mid = 0.5 * (feet[LEFT] + feet[RIGHT])
-    x0 = np.r_[mid + np.array([0, 0, talos.reference_com_height_m()]), np.zeros(6)]
-    first_foot = terrain.sequence[2][0] if len(terrain.sequence) > 2 else LEFT
-    nominal = float(sum(load_config()["planner"]["nominal_phase_durations_s"]))
-    return CycleStart(0, first_foot, x0, feet, surfaces, [sid for _, sid in terrain.sequence[2:]], nominal,
-                      terrain.goal_com_pos_w.copy())
 
 
 class RhpLoop:
@@ -101,9 +90,14 @@ class RhpLoop:
             swing_foot=start.swing_foot, step_surfaces=[terrain.surface(s) for s in start.next_surface_ids[:steps]],
             goal_state=goal, objective=objective)
 
-    def run_cycle(self, terrain: Terrain, start: CycleStart, warm: SolveResult | None) -> tuple[CycleReport, SolveResult | None]:
+    def run_cycle(self, terrain: Terrain, start: CycleStart, warm: SolveResult | None,
+                  time_left: Callable[[], float] | None = None) -> tuple[CycleReport, SolveResult | None]:
+        """Plan one cycle. ``time_left()`` [s]: the time left to the cycle's deadline, asked after
+        the oracle (the TO's wall-time limit) and after the solve (late or not); None: offline,
+        the budget is compared with the compute time afterwards (``online``) or not at all."""
         oracle_time, objective, message = 0.0, None, ""
         result = None
+        late = False
         t_start = time.perf_counter()
         try:
             if self.provider is not None and self.form.terminal == "local_objective":
@@ -113,24 +107,31 @@ class RhpLoop:
                     raise ValueError("no local objective for this cycle")
                 objective.validate(terrain.surface(start.next_surface_ids[0]), phase_duration_bounds())
             problem = self.problem(terrain, start, objective)
-            result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm)
+            limit = time_left() if time_left is not None else None
+            if limit is not None and limit <= 0:
+                late = True
+                raise ValueError(f"no time left for the TO ({limit:.3f} s to the deadline)")
+            result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm, wall_limit_s=limit)
             message = result.message
         except (ValueError, IndexError) as exc:
             message = str(exc)
         solve_time = result.solve_time_s if result is not None else time.perf_counter() - t_start
         total = oracle_time + solve_time
-        if result is None or not result.converged:
-            status = FAILED
-        elif self.online and total > start.time_budget_s:
-            status = TIMEOUT
+        if time_left is not None:
+            late = late or (result is not None and result.stopped_at_deadline) or time_left() < 0
         else:
-            status = ONLINE
+            late = self.online and total > start.time_budget_s
+        if result is not None and result.converged:
+            status = TIMEOUT if late else ONLINE
+        else:
+            status = TIMEOUT if late and time_left is not None else FAILED
         report = CycleReport(
             cycle=start.cycle, method=self.form.name, horizon_steps=self.to.sch.num_steps, swing_foot=start.swing_foot,
             status=status, time_budget_s=start.time_budget_s, oracle_time_s=oracle_time, solve_time_s=solve_time,
             total_time_s=total, solver=f"{self.form.solver}/{self.form.linear_solver}",
             solver_status=result.solver_status if result else "not_solved", iterations=result.iterations if result else 0,
-            cost=result.cost if result else float("nan"), message=message)
+            cost=result.cost if result else float("nan"), message=message,
+            start_time_s=start.stamp_s, deadline_s=start.deadline_s)
         return report, result
 
     @staticmethod

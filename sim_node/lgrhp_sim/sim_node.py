@@ -196,6 +196,13 @@ def make_sim_node():
                 self.create_subscription(TerrainMsg, TERRAIN_TOPIC, self.on_terrain, latched)
                 self.get_logger().info(f"waiting for the terrain on {TERRAIN_TOPIC}")
             self.realtime_timer = None
+            self.push_force_n = [float(f) for f in self.declare_parameter("push_force_n", [0.0, 0.0, 0.0]).value]
+            self.push_start_s = float(self.declare_parameter("push_start_s", -1.0).value)
+            self.push_duration_s = float(self.declare_parameter("push_duration_s", 0.1).value)
+            self.pushing = False
+            if len(self.push_force_n) != 3 or not np.all(np.isfinite(self.push_force_n)):
+                self.get_logger().error(f"push_force_n must be 3 finite numbers, got {self.push_force_n}")
+                raise SystemExit(2)
 
         # --- set-up ------------------------------------------------------------------------
         def on_terrain(self, msg) -> None:
@@ -353,6 +360,8 @@ def make_sim_node():
             self.get_logger().info("first command received: simulating")
 
         def advance(self, n_steps: int) -> None:
+            if self.push_start_s >= 0:
+                self._update_push()
             self.sim.step(n_steps)
             self.publish_state()
             if not self.fall_logged and self.sim.fallen():
@@ -368,6 +377,15 @@ def make_sim_node():
             if self.duration_s > 0 and self.sim.time_s >= self.duration_s - 1e-9:
                 self.get_logger().info(f"simulated {self.sim.time_s:.3f} s (duration_s): stopping")
                 raise SystemExit(0)
+
+        def _update_push(self) -> None:
+            """Hold the push over [push_start_s, push_start_s + push_duration_s) of simulated time."""
+            t = self.sim.time_s
+            on = self.push_start_s - 1e-9 <= t < self.push_start_s + self.push_duration_s - 1e-9
+            if on != self.pushing:
+                self.pushing = on
+                self.sim.push_base(self.push_force_n if on else [0.0, 0.0, 0.0])
+                self.get_logger().info(f"t = {t:.3f} s: push {'of ' + str(self.push_force_n) + ' N on the base' if on else 'ends'}")
 
         def realtime_tick(self) -> None:
             # steps owed to the wall clock, whole control periods; after a stall (e.g. the

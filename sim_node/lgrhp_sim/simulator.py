@@ -194,6 +194,16 @@ class TalosSim:
         bias[self._act, 1] = -kp
         bias[self._act, 2] = -kd
 
+    def push_base(self, force_w) -> None:
+        """An external force (3,) [N], world axes, on the base link at its centre of mass, held
+        until the next call (zero ends the push): MuJoCo's ``xfrc_applied`` of the root body.
+        The foot wrenches (contacts only) do not include it."""
+        force = np.asarray(force_w, dtype=float)
+        if force.shape != (3,) or not np.all(np.isfinite(force)):
+            raise ValueError(f"push_base needs a finite 3D force, got {force_w!r}")
+        self.data.xfrc_applied[self._root_body, :3] = force
+        self.data.xfrc_applied[self._root_body, 3:] = 0.0
+
     def applied_torques(self) -> np.ndarray:
         """Joint torques (nj,) [N m] applied in the last step (after clipping), joint_names order."""
         return self.data.actuator_force[self._act].copy()

@@ -76,6 +76,15 @@ sim:
 
 controller:
   control_period_s: 0.002              # one QP every 2 ms of simulated time (500 Hz)
+  # the robot fell: its CoM this far from the reference it tracks (the controller stops the run;
+  # the bag summary's "robot fell" uses the same number on the recorded tracking errors)
+  fall_com_error_m: 0.2
+  # the receding-horizon loop (lgrhp_controller.tracking): cycle 0 and every re-plan after a
+  # fallback are planned while the robot stands for standing_budget_s (the nominal step); a
+  # fallback stands fallback_stand_s before the cycle is planned again; max_attempts fallbacks in
+  # a row on one cycle fail the episode; a synchronized wait for the planner's verdict ends after
+  # verdict_timeout_s of wall time (a planner that died)
+  loop: {standing_budget_s: 1.3, fallback_stand_s: 1.0, max_attempts: 3, verdict_timeout_s: 10.0}
   # the command computed from the state at t is applied from t + 1 period (2 ms of actuation
   # latency, as on the robot): the synchronized simulator steps while the controller computes
   command_latency_periods: 1

@@ -17,6 +17,7 @@ from lgrhp_core.terrain import ContactSurface
 from lgrhp_planner.kinematics import load_polytope
 from lgrhp_planner.to import constraints as con
 from lgrhp_planner.to import costs, variables
+from lgrhp_planner.to.deadline import STOPPED_STATUS, DeadlineCallback
 from lgrhp_planner.to.nlp import NlpBuilder
 from lgrhp_planner.to.problem import CycleProblem
 from lgrhp_planner.to.schedule import Schedule
@@ -71,6 +72,7 @@ class SolveResult:
     solve_time_s: float
     message: str = ""
     raw: dict | None = None
+    stopped_at_deadline: bool = False  # the wall-time limit stopped the solver before it converged
 
 
 def surface_frame(surface: ContactSurface) -> np.ndarray:
@@ -157,9 +159,11 @@ class CompiledTO:
     def _make_solver(self, xv, pv, gv, fv):
         nlp = {"x": xv, "p": pv, "g": gv, "f": fv}
         ic = self.cfg["ipopt"]
+        self.deadline = DeadlineCallback(xv.numel(), gv.numel())
         if self.form.solver == "ipopt":
             opts = {
                 "print_time": False,
+                "iteration_callback": self.deadline,
                 "ipopt": {
                     "print_level": 0, "sb": "yes",
                     "linear_solver": self.form.linear_solver,
@@ -299,7 +303,9 @@ class CompiledTO:
         return guess
 
     def solve(self, problem: CycleProblem, eps: float | None = None, warm_start: SolveResult | None = None,
-              surface_ids: dict | None = None) -> SolveResult:
+              surface_ids: dict | None = None, wall_limit_s: float | None = None) -> SolveResult:
+        """Solve one cycle. ``wall_limit_s``: stop after this much wall time (the time left to the
+        cycle's deadline); a solve stopped there is not converged and has ``stopped_at_deadline``."""
         problem.validate()
         bounds = self.duration_bounds(problem, eps)
         params = self.parameters(problem)
@@ -312,7 +318,11 @@ class CompiledTO:
             x_init = self.nominal_guess(problem, bounds)
         x_init = np.clip(x_init, lbx, ubx)
         t0 = time.perf_counter()
-        sol = self.solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        self.deadline.deadline = t0 + wall_limit_s if wall_limit_s is not None else float("inf")
+        try:
+            sol = self.solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        finally:
+            self.deadline.deadline = float("inf")
         elapsed = time.perf_counter() - t0
         stats = self.solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -321,9 +331,11 @@ class CompiledTO:
                "lam_x": np.array(sol["lam_x"]).ravel()}
         result = SolveResult(plan=None, converged=converged, solver_status=status,
                              iterations=int(stats.get("iter_count", -1)), cost=float(sol["f"]),
-                             solve_time_s=elapsed, raw=raw)
+                             solve_time_s=elapsed, raw=raw, stopped_at_deadline=status == STOPPED_STATUS)
         if converged:
             result.plan = self.extract_plan(raw["x"], problem, float(sol["f"]))
+        elif result.stopped_at_deadline:
+            result.message = f"stopped at the deadline ({wall_limit_s:.3f} s) after {result.iterations} iterations"
         else:
             result.message = f"{self.form.solver} returned {status}"
         return result

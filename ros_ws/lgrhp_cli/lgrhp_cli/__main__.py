@@ -23,26 +23,62 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
         terrain = generate_terrain(args.family, args.seed)
         source = {"family": args.family, "seed": args.seed}
     cycles = min(args.cycles, terrain.episode_steps) if args.cycles > 0 else terrain.episode_steps
+    sim_time = {"use_sim_time": "true"}  # every node on the simulator's /clock
     planner = {"method": args.method, "prediction_steps": args.prediction_steps, "online": "true",
-               "max_cycles": cycles, "exit_when_done": "false", "wait_for_subscribers_s": 10.0}
+               "loop": "open" if args.no_sim else "closed", "sim_mode": args.sim_mode,
+               "max_cycles": cycles, "exit_when_done": "true" if args.no_sim else "false", "wait_for_subscribers_s": 10.0}
+    if not args.no_sim:
+        planner.update(sim_time)
     nodes = {
         "recorder": f"lgrhp-recorder {ros_args({'output_dir': bag_dir.resolve(), 'bag_name': name})}",
-        "terrain": f"lgrhp-terrain {ros_args(source)}",
+        "terrain": f"lgrhp-terrain {ros_args({**source, **({} if args.no_sim else sim_time)})}",
         "planner": f"lgrhp-planner {ros_args(planner)}",
     }
     if args.method == "lgrhp":
-        nodes["oracle"] = "lgrhp-oracle"
-    if args.no_sim:
-        planner["exit_when_done"] = "true"  # planning only: the planner ends the run
-        nodes["planner"] = f"lgrhp-planner {ros_args(planner)}"
-    else:
-        nodes["sim"] = f"lgrhp-sim {ros_args({'mode': args.sim_mode, 'wait_for_recorder_s': 20.0})}"
+        nodes["oracle"] = f"lgrhp-oracle {ros_args({} if args.no_sim else sim_time)}"
+    if not args.no_sim:
+        sim = {"mode": args.sim_mode, "wait_for_recorder_s": 20.0}
+        if args.push_at is not None:
+            sim.update({"push_start_s": args.push_at, "push_duration_s": args.push_duration,
+                        "push_force_n": "[" + ",".join(f"{float(f)}" for f in args.push_force) + "]"})
+        nodes["sim"] = f"lgrhp-sim {ros_args(sim)}"
         nodes["controller"] = f"lgrhp-controller {ros_args({'mode': args.sim_mode, 'expected_cycles': cycles})}"
     return nodes, cycles
 
 
+def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code: int) -> list[str]:
+    """Why the run failed (empty: it succeeded): a node failed, the robot fell, the episode
+    did not walk (or, with --no-sim, plan) every step."""
+    from lgrhp_bags.analysis import cycle_reports, tracking_summary
+    from lgrhp_bags.reader import BagError
+    from lgrhp_core.cycle import FAILED
+
+    problems = []
+    if launcher_code != 0:
+        problems.append(f"the graph stopped with exit status {launcher_code} (a node failed or was stopped: see above)")
+    if not bag.exists():
+        return problems + ["no bag was recorded"]
+    try:
+        if args.no_sim:
+            reports = cycle_reports(bag)
+            failed = [r for r in reports if r.status == FAILED]
+            if failed:
+                problems.append(f"the episode failed: cycle {failed[0].cycle}: {failed[0].message}")
+            elif len(reports) < cycles:
+                problems.append(f"the episode planned {len(reports)} of {cycles} cycles")
+            return problems
+        summary = tracking_summary(bag)
+        if summary["fell"]:
+            problems.append("the robot fell")
+        if summary["steps_walked"] < cycles:
+            problems.append(f"the episode failed: walked {summary['steps_walked']} of {cycles} steps")
+    except BagError as exc:
+        problems.append(f"the bag cannot be read: {exc}")
+    return problems
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from lgrhp_bags.analysis import cycle_reports, format_tracking, report_summary, tracking_summary
+    from lgrhp_bags.analysis import cycle_reports, format_loop, format_tracking, loop_summary, report_summary, tracking_summary
     from lgrhp_bags.reader import BagError, bag_info
     from lgrhp_core.terrain import TerrainError
 
@@ -71,11 +107,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(bag_info(bag).format())
             print()
             print(report_summary(cycle_reports(bag)))
+            if not args.no_sim:
+                print(format_loop(loop_summary(bag)))
             print(format_tracking(tracking_summary(bag)))
         except BagError as exc:
             print(f"lgrhp run: the bag cannot be read: {exc}", file=sys.stderr)
-    print(f"\nrun {'succeeded' if result.returncode == 0 else 'FAILED (exit %d)' % result.returncode}; bag: {bag}")
-    return result.returncode
+    problems = run_verdict(args, bag, cycles, result.returncode)
+    if args.duration is not None and result.returncode == 0:
+        problems = [p for p in problems if "walked" not in p and "planned" not in p]  # stopped by --duration on purpose
+    print(f"\nrun {'succeeded' if not problems else 'FAILED: ' + '; '.join(problems)}; bag: {bag}")
+    return 0 if not problems else (result.returncode or 1)
 
 
 def cmd_test(args: argparse.Namespace) -> int:
@@ -186,6 +227,10 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--sim-mode", default="synchronized", choices=["synchronized", "realtime"], help="simulator mode")
     run.add_argument("--no-sim", action="store_true", help="plan only (no simulator or controller)")
     run.add_argument("--duration", type=float, default=None, help="[s] stop the graph after this long (default: when the walk is done)")
+    run.add_argument("--push-at", type=float, default=None, help="[s] push the robot's base at this simulated time")
+    run.add_argument("--push-force", type=float, nargs=3, default=[0.0, 150.0, 0.0], metavar=("FX", "FY", "FZ"),
+                     help="[N] the push's force, world axes (default 0 150 0)")
+    run.add_argument("--push-duration", type=float, default=0.1, help="[s] how long the push lasts (default 0.1)")
     run.add_argument("--name", help="run (and bag) name; default run_<UTC time>")
     run.add_argument("--output-dir", help="where bags go (default bags/runs/)")
     run.add_argument("--run-dir", help="where logs go (default build/runs/NAME)")

@@ -1,0 +1,91 @@
+"""The start of a closed-loop cycle, from the robot's measured state (plain Python, no ROS).
+
+The controller announces every step boundary with a :class:`lgrhp_core.cycle.StepStart`: the
+measured centroidal state and sole poses at t_k, when step k (the plan of cycle k) starts
+executing. Cycle k+1 is planned from it, while step k executes; its step starts at the end of
+step k, t_k + duration of step k, which is its deadline. At t_k both feet are on the ground:
+
+- the foot that swings in cycle k+1 (it landed in step k-1) starts where it really is: its
+  measured sole, brought down to its surface's plane;
+- the foot that lands in step k starts at plan k's landing (it is still to land);
+- the CoM position and velocity at the end of step k are plan k's corrected by the deviation
+  measured at t_k:  c(k+1, 0) = c_k(T_k) + (c_measured(t_k) - c_k(0)), the same for c_dot. The
+  whole deviation is carried over (the controller's feedback removes part of it during step k;
+  the next measurement corrects the rest);
+- the angular momentum is plan k's at T_k. The measured centroidal angular momentum is mostly
+  the swing leg's own motion (0.5-1.5 kg m^2/s at a step boundary on flat ground, where every
+  plan has |L| < 0.01) and the controller does not steer it (its angular-momentum task has a
+  small weight): the next plan cannot use it, and it lies far outside the oracle's data. It is
+  still measured and recorded in the StepStart.
+
+A STANDING step start (the start of a run, the end of a fallback stand) plans from the measured
+standing state itself: both soles measured, the measured CoM position and velocity, L = 0.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.cycle import EXECUTING, STANDING, CycleStart, StepStart
+from lgrhp_core.plan import Plan
+from lgrhp_core.talos import load_talos
+from lgrhp_core.terrain import Terrain
+
+
+class StartError(ValueError):
+    """A step start that no cycle can be planned from; the message says why."""
+
+
+def foothold_from_sole(sole_pos_w: np.ndarray, sole_rot_w: np.ndarray, surface) -> np.ndarray:
+    """The TO's foothold (the sole centre on the surface, (3,) world) of a measured sole frame:
+    down by the sole height along the sole's z axis, then projected onto the surface plane."""
+    p = np.asarray(sole_pos_w, float) - np.asarray(sole_rot_w, float)[:, 2] * load_talos().foot.sole_to_box_bottom_m
+    n = surface.normal_w
+    return p - (n @ p - surface.offset_m) * n
+
+
+def predicted_state(plan: Plan, measured_x: np.ndarray) -> np.ndarray:
+    """x(k+1, 0) (9,): the plan's executed-step end state, its CoM position and velocity moved
+    by the measured deviation from the plan's start state (measured_x (9,) at the plan's start)."""
+    x = plan.state(plan.executed_end_knot)
+    x[0:6] += np.asarray(measured_x, float)[0:6] - plan.state(0)[0:6]
+    return x
+
+
+def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None) -> CycleStart:
+    """The CycleStart of ``step.plan_cycle``. ``executing``: the plan whose step starts at
+    ``step`` (EXECUTING); None for a STANDING step start. Raises StartError."""
+    cycle = step.plan_cycle
+    if cycle < 0:
+        raise StartError("the step start asks for no cycle")
+    if 2 + cycle >= len(terrain.sequence):
+        raise StartError(f"cycle {cycle} is beyond the terrain's contact sequence ({len(terrain.sequence) - 2} steps)")
+    swing, landing_surface = terrain.sequence[2 + cycle]
+    if swing != step.swing_foot:
+        raise StartError(f"cycle {cycle}: the step start says foot {step.swing_foot} swings, the terrain's "
+                         f"sequence says {swing}")
+    stance = RIGHT if swing == LEFT else LEFT
+    for foot, sid in step.surface_ids.items():
+        if not 0 <= sid < len(terrain.surfaces):
+            raise StartError(f"step start: foot {foot} stands on unknown surface {sid}")
+    feet = {f: foothold_from_sole(step.sole_pos_w[f], step.sole_rot_w[f], terrain.surface(step.surface_ids[f]))
+            for f in (LEFT, RIGHT)}
+    surfaces = dict(step.surface_ids)
+    if step.mode == EXECUTING:
+        if executing is None:
+            raise StartError(f"cycle {cycle}: no plan for the executing cycle {step.executed_cycle}")
+        if executing.swing_foot != stance:
+            raise StartError(f"cycle {cycle}: the executing plan swings foot {executing.swing_foot}, expected {stance}")
+        feet[stance] = executing.foot_pos_w[2].copy()
+        surfaces[stance] = int(executing.foot_surface_ids[2])
+        x0 = predicted_state(executing, step.measured_x)
+    elif step.mode == STANDING:
+        x0 = np.r_[np.asarray(step.measured_x, float)[0:6], np.zeros(3)]
+    else:
+        raise StartError(f"a {step.mode_name} step start asks for no cycle")
+    if surfaces[stance] != terrain.sequence[1 + cycle][1]:
+        raise StartError(f"cycle {cycle}: the stance foot stands on surface {surfaces[stance]}, the terrain's "
+                         f"sequence has it on {terrain.sequence[1 + cycle][1]}")
+    next_ids = [sid for _, sid in terrain.sequence[2 + cycle:]]
+    return CycleStart(cycle, swing, x0, feet, surfaces, next_ids, step.deadline_s - step.stamp_s,
+                      terrain.goal_com_pos_w.copy(), stamp_s=step.stamp_s, deadline_s=step.deadline_s)

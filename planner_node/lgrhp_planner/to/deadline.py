@@ -1,0 +1,48 @@
+"""A wall-clock deadline inside the solver: Ipopt asks CasADi's ``iteration_callback`` after
+every iteration, and a non-zero answer stops it (``User_Requested_Stop``). Ipopt's own
+``max_wall_time`` is fixed when the solver is built, while a cycle's deadline changes every cycle."""
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+
+STOPPED_STATUS = "User_Requested_Stop"
+
+
+class DeadlineCallback(ca.Callback):
+    """Stops the solve once ``time.perf_counter()`` passes :attr:`deadline` (inf: never).
+
+    ``nx``, ``ng``: the NLP's numbers of variables and constraints (the callback's input shapes).
+    """
+
+    def __init__(self, nx: int, ng: int) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng = nx, ng
+        self.deadline = float("inf")
+        self.construct("deadline", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        name = ca.nlpsol_out(i)
+        if name == "f":
+            return ca.Sparsity.scalar()
+        if name in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if name in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        return [1 if time.perf_counter() > self.deadline else 0]
