@@ -1,6 +1,6 @@
 """The controller's pieces: references against finite differences (analytic derivatives are
 checked numerically, as Crocoddyl does), the QP's solution against the full rigid-body
-dynamics, and the plan schedule."""
+dynamics (the plan schedule: test_schedule.py)."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,7 +9,6 @@ import pytest
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_controller.reference import PlanReference, SwingTrajectory, foot_rotation_from_corners, standing_reference
-from lgrhp_controller.tracking import PlanSchedule
 from lgrhp_controller.tsid import WholeBodyController
 
 
@@ -146,33 +145,6 @@ def test_qp_solution_satisfies_the_rigid_body_dynamics(wbc):
             acc = pin.getFrameClassicalAcceleration(model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
             vel = pin.getFrameVelocity(model, data, wbc.sole_ids[foot], pin.LOCAL_WORLD_ALIGNED).vector
             np.testing.assert_allclose(acc, -wbc.kp["contact_kp"] * vel, atol=1e-5)
-
-
-def test_schedule_waits_in_synchronized_mode_and_stands_in_realtime(flat_plan, wbc):
-    soles = wbc.sole_poses(wbc.talos.q_reference)
-    com = wbc.talos.com(wbc.talos.q_reference)
-    args = (wbc.weight_n, wbc.talos.foot.sole_to_box_bottom_m, 0.05, 0.06, 0.5)
-    for synchronized in (True, False):
-        sched = PlanSchedule(*args, synchronized=synchronized)
-        assert sched.reference(0.1, soles, com).cycle == -1  # standing before the first plan
-        sched.add_plan(flat_plan, 0)
-        r = sched.reference(0.6, soles, com)
-        assert r.cycle == 0 and sched.current.t0 == pytest.approx(0.6)
-        end = sched.current.end_time_s
-        after = sched.reference(end + 0.001, soles, com)
-        assert len(sched.steps) == 1 and sched.steps[0].cycle == 0
-        if synchronized:
-            assert after is None  # wait for cycle 1
-            sched.add_plan(flat_plan, 1)
-            r1 = sched.reference(end + 0.001, soles, com)
-            assert r1.cycle == 1 and sched.current.t0 == pytest.approx(end)  # starts at the boundary
-        else:
-            assert after is not None and after.cycle == -1  # stands
-            sched.add_plan(flat_plan, 1)
-            assert sched.reference(end + 0.3, soles, com).cycle == 1 and sched.current.t0 == pytest.approx(end + 0.3)
-    sched.no_more_plans = True
-    sched.reference(sched.current.end_time_s + 0.01, soles, com)
-    assert sched.done
 
 
 def test_swing_clears_the_ground_under_its_path(flat_plan, wbc):

@@ -36,6 +36,8 @@ class CycleStart:
     # from, and its deadline = when its step starts (time_budget_s = deadline_s - stamp_s)
     stamp_s: float = 0.0
     deadline_s: float = 0.0
+    # the share of the measured deviation carried into x0 (lgrhp_planner.online; 1 offline)
+    deviation_scale: float = 1.0
 
 
 @dataclass

@@ -105,7 +105,8 @@ def cycle_start_to_msg(start, stamp=None):
                         left_foot_pos_w=point(start.foot_pos_w[LEFT]), right_foot_pos_w=point(start.foot_pos_w[RIGHT]),
                         left_surface_id=int(start.foot_surface_ids[LEFT]), right_surface_id=int(start.foot_surface_ids[RIGHT]),
                         next_surface_ids=[int(s) for s in start.next_surface_ids], time_budget_s=float(start.time_budget_s),
-                        goal_com_pos_w=point(start.goal_com_pos_w), deadline=s_to_stamp(start.deadline_s))
+                        goal_com_pos_w=point(start.goal_com_pos_w), deadline=s_to_stamp(start.deadline_s),
+                        deviation_scale=float(start.deviation_scale))
     msg.header.frame_id = "world"
     msg.header.stamp = stamp if stamp is not None else s_to_stamp(start.stamp_s)
     return msg
@@ -120,7 +121,7 @@ def cycle_start_from_msg(msg):
                       foot_surface_ids={LEFT: int(msg.left_surface_id), RIGHT: int(msg.right_surface_id)},
                       next_surface_ids=[int(s) for s in msg.next_surface_ids], time_budget_s=float(msg.time_budget_s),
                       goal_com_pos_w=xyz(msg.goal_com_pos_w), stamp_s=stamp_to_s(msg.header.stamp),
-                      deadline_s=stamp_to_s(msg.deadline))
+                      deadline_s=stamp_to_s(msg.deadline), deviation_scale=float(msg.deviation_scale))
 
 
 def objective_to_msg(cycle: int, swing_foot: int, objective, surface, inference_time_s: float, stamp=None,

@@ -21,4 +21,6 @@ uint32[] next_surface_ids
 
 float64 time_budget_s              # [s] deadline - header.stamp (the duration of the motion under execution)
 builtin_interfaces/Time deadline   # simulated time by which the plan must be ready; its step starts then
+float64 deviation_scale            # share of the measured CoM deviation carried into state (1: all of it;
+                                   # less: limited by the kinematic polytopes; 1 offline)
 geometry_msgs/Point goal_com_pos_w # [m] the episode's CoM goal, world frame

@@ -11,7 +11,11 @@ step k, t_k + duration of step k, which is its deadline. At t_k both feet are on
 - the CoM position and velocity at the end of step k are plan k's corrected by the deviation
   measured at t_k:  c(k+1, 0) = c_k(T_k) + (c_measured(t_k) - c_k(0)), the same for c_dot. The
   whole deviation is carried over (the controller's feedback removes part of it during step k;
-  the next measurement corrects the rest);
+  the next measurement corrects the rest), as far as the TO's kinematic polytopes allow: the
+  deviation is scaled down (``deviation_scale`` < 1) where it would put the start CoM, or where
+  its velocity takes it in ``LOOKAHEAD_S``, less than ``POLYTOPE_MARGIN_M`` inside the polytope of
+  either foot. The polytopes are a convex inner set of what Talos reaches; a start beyond them
+  leaves the TO no feasible first knots (the knots right after the start are fixed by it);
 - the angular momentum is plan k's at T_k. The measured centroidal angular momentum is mostly
   the swing leg's own motion (0.5-1.5 kg m^2/s at a step boundary on flat ground, where every
   plan has |L| < 0.01) and the controller does not steer it (its angular-momentum task has a
@@ -32,6 +36,11 @@ from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import Terrain
 
 
+#: the CoM's lookahead along its start velocity, and the margin inside the polytopes (see above)
+LOOKAHEAD_S = 0.1
+POLYTOPE_MARGIN_M = 0.01
+
+
 class StartError(ValueError):
     """A step start that no cycle can be planned from; the message says why."""
 
@@ -44,12 +53,38 @@ def foothold_from_sole(sole_pos_w: np.ndarray, sole_rot_w: np.ndarray, surface) 
     return p - (n @ p - surface.offset_m) * n
 
 
-def predicted_state(plan: Plan, measured_x: np.ndarray) -> np.ndarray:
-    """x(k+1, 0) (9,): the plan's executed-step end state, its CoM position and velocity moved
-    by the measured deviation from the plan's start state (measured_x (9,) at the plan's start)."""
+def predicted_state(plan: Plan, measured_x: np.ndarray, limits=None) -> tuple[np.ndarray, float]:
+    """(x(k+1, 0) (9,), scale): the plan's executed-step end state, its CoM position and velocity
+    moved by ``scale`` times the measured deviation from the plan's start state (measured_x (9,)
+    at the plan's start). ``limits``: [(A (m, 3), b (m,))] half-spaces A c <= b the start CoM and
+    its lookahead must keep (:func:`polytope_halfspaces`); scale is the largest in [0, 1] that
+    keeps them (1 without limits)."""
     x = plan.state(plan.executed_end_knot)
-    x[0:6] += np.asarray(measured_x, float)[0:6] - plan.state(0)[0:6]
-    return x
+    dev = np.asarray(measured_x, float)[0:6] - plan.state(0)[0:6]
+    scale = 1.0
+    for a, b in limits or []:
+        for c, dc in ((x[0:3], dev[0:3]), (x[0:3] + LOOKAHEAD_S * x[3:6], dev[0:3] + LOOKAHEAD_S * dev[3:6])):
+            # c + s dc keeps a row while s slope <= room; a row the plan itself is already beyond
+            # (its CoM leaving the rear foot's polytope) only keeps the deviation from going further
+            room, slope = np.maximum(b - a @ c, 0.0), a @ dc
+            grows = slope > 1e-12
+            if grows.any():
+                scale = min(scale, float(np.min(room[grows] / slope[grows])))
+    x[0:6] += scale * dev
+    return x, scale
+
+
+def polytope_halfspaces(foot: int, foot_pos_w: np.ndarray, surface) -> tuple[np.ndarray, np.ndarray]:
+    """The TO's CoM polytope of a foot (lgrhp_planner.to.constraints.com_kinematics) as world
+    half-spaces A c <= b (A (m, 3), b (m,)), ``POLYTOPE_MARGIN_M`` inside (rows are unit normals)."""
+    from lgrhp_core.frames import ContactFrame
+    from lgrhp_planner.kinematics import load_polytope
+
+    poly = load_polytope()
+    rot = ContactFrame.on_surface(surface, surface.centre_w).rotation_w
+    mirror = np.diag([1.0, 1.0 if foot == LEFT else -1.0, 1.0])
+    a = poly.A @ mirror @ rot.T
+    return a, poly.b - POLYTOPE_MARGIN_M + a @ np.asarray(foot_pos_w, float)
 
 
 def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None) -> CycleStart:
@@ -78,9 +113,10 @@ def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None) -
             raise StartError(f"cycle {cycle}: the executing plan swings foot {executing.swing_foot}, expected {stance}")
         feet[stance] = executing.foot_pos_w[2].copy()
         surfaces[stance] = int(executing.foot_surface_ids[2])
-        x0 = predicted_state(executing, step.measured_x)
+        limits = [polytope_halfspaces(f, feet[f], terrain.surface(surfaces[f])) for f in (LEFT, RIGHT)]
+        x0, scale = predicted_state(executing, step.measured_x, limits)
     elif step.mode == STANDING:
-        x0 = np.r_[np.asarray(step.measured_x, float)[0:6], np.zeros(3)]
+        x0, scale = np.r_[np.asarray(step.measured_x, float)[0:6], np.zeros(3)], 1.0
     else:
         raise StartError(f"a {step.mode_name} step start asks for no cycle")
     if surfaces[stance] != terrain.sequence[1 + cycle][1]:
@@ -88,4 +124,5 @@ def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None) -
                          f"sequence has it on {terrain.sequence[1 + cycle][1]}")
     next_ids = [sid for _, sid in terrain.sequence[2 + cycle:]]
     return CycleStart(cycle, swing, x0, feet, surfaces, next_ids, step.deadline_s - step.stamp_s,
-                      terrain.goal_com_pos_w.copy(), stamp_s=step.stamp_s, deadline_s=step.deadline_s)
+                      terrain.goal_com_pos_w.copy(), stamp_s=step.stamp_s, deadline_s=step.deadline_s,
+                      deviation_scale=scale)

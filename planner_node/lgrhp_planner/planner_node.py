@@ -248,6 +248,9 @@ class Planner(Node):
             self.get_logger().error(f"cycle {cycle}: {exc}")
             self._publish(self._failed(cycle, str(exc), stamp_s, deadline_s), None)
             return
+        if start.deviation_scale < 1.0:
+            self.get_logger().info(f"cycle {cycle}: {100 * start.deviation_scale:.0f}% of the measured deviation carried "
+                                   f"into the start (kinematic polytopes)")
         budget = start.time_budget_s
         if self.sim_mode == "synchronized":
             # compute time is charged as simulated time: the time left is the budget minus it

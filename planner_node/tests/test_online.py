@@ -1,0 +1,115 @@
+"""The closed loop's planner side without ROS: a cycle's start from the measured state
+(lgrhp_planner.online) and the TO stopped at its deadline."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.cycle import EXECUTING, FAILED, ONLINE, STANDING, TIMEOUT, StepStart
+from lgrhp_core.talos import load_talos
+from lgrhp_core.terrain_gen import generate_terrain
+from lgrhp_planner.online import StartError, polytope_halfspaces, predicted_state, start_from_step
+from lgrhp_planner.rhp import RhpLoop
+from lgrhp_planner.to.formulation import baseline
+
+TERRAIN = generate_terrain("CS1", 3)
+
+
+@pytest.fixture(scope="module")
+def first_plan():
+    episode = RhpLoop(baseline(1), online=False).run_episode(TERRAIN, max_cycles=1)
+    assert not episode.failed
+    return episode.starts[0], episode.plans[0]
+
+
+def _step(mode, plan_cycle, x, soles, surfaces, stamp=1.3, deadline=3.0, executed=0):
+    rot = {f: np.eye(3) for f in soles}
+    swing = TERRAIN.sequence[2 + plan_cycle][0] if 2 + plan_cycle < len(TERRAIN.sequence) else LEFT
+    return StepStart(stamp, mode, executed, plan_cycle, swing, deadline, np.asarray(x, float),
+                     soles, rot, surfaces)
+
+
+def _sole(foothold):
+    """The sole frame of a flat foot standing on ``foothold`` (the sole centre on the surface)."""
+    return np.asarray(foothold, float) + np.array([0, 0, load_talos().foot.sole_to_box_bottom_m])
+
+
+def test_the_measured_deviation_moves_the_next_start(first_plan):
+    start, plan = first_plan
+    stance = plan.swing_foot                 # lands in step 0: the stance foot of cycle 1
+    swing = RIGHT if stance == LEFT else LEFT
+    deviation = np.array([0.004, -0.003, 0.002, 0.02, -0.01, 0.0, 0.3, -0.2, 0.1])  # L is not carried over
+    measured = plan.state(0) + deviation
+    soles = {swing: _sole(start.foot_pos_w[swing] + [0.01, 0.005, 0.0]), stance: _sole(start.foot_pos_w[stance])}
+    nxt = start_from_step(_step(EXECUTING, 1, measured, soles, dict(start.foot_surface_ids)), TERRAIN, plan)
+    end = plan.state(plan.executed_end_knot)
+    # the rule itself: the whole deviation of c and c_dot, none of L
+    x0, scale = predicted_state(plan, measured)
+    assert scale == 1.0
+    np.testing.assert_allclose(x0[0:6], end[0:6] + deviation[0:6], atol=1e-12)
+    np.testing.assert_allclose(x0[6:9], end[6:9], atol=1e-12)
+    # in the cycle start, as far as the kinematic polytopes allow
+    assert 0.0 <= nxt.deviation_scale <= 1.0
+    np.testing.assert_allclose(nxt.x0[0:6], end[0:6] + nxt.deviation_scale * deviation[0:6], atol=1e-12)
+    np.testing.assert_allclose(nxt.x0[6:9], end[6:9], atol=1e-12)
+    # the foot that swings next starts where it is (on its surface), the landing foot at the plan's landing
+    np.testing.assert_allclose(nxt.foot_pos_w[swing], start.foot_pos_w[swing] + [0.01, 0.005, 0.0], atol=1e-9)
+    np.testing.assert_allclose(nxt.foot_pos_w[stance], plan.foot_pos_w[2])
+    assert nxt.foot_surface_ids[stance] == plan.foot_surface_ids[2] and nxt.swing_foot == swing
+    assert nxt.next_surface_ids == [sid for _, sid in TERRAIN.sequence[3:]]
+    assert (nxt.cycle, nxt.stamp_s, nxt.deadline_s, nxt.time_budget_s) == (1, 1.3, 3.0, pytest.approx(1.7))
+
+
+def test_a_deviation_beyond_the_kinematic_polytopes_is_scaled_down(first_plan):
+    start, plan = first_plan
+    stance = plan.swing_foot
+    feet = dict(start.foot_pos_w)
+    feet[stance] = plan.foot_pos_w[2]
+    surfaces = dict(start.foot_surface_ids)
+    surfaces[stance] = int(plan.foot_surface_ids[2])
+    limits = [polytope_halfspaces(f, feet[f], TERRAIN.surface(surfaces[f])) for f in (LEFT, RIGHT)]
+    big = np.r_[0.0, 0.0, -0.4, np.zeros(6)]  # the CoM 40 cm lower: outside every polytope
+    x0, scale = predicted_state(plan, plan.state(0) + big, limits)
+    assert 0.0 <= scale < 1.0
+    end = plan.state(plan.executed_end_knot)
+    np.testing.assert_allclose(x0[0:6], end[0:6] + scale * big[0:6])
+    for a, b in limits:  # the scaled start keeps the margin (to rounding)
+        assert np.all(a @ x0[0:3] <= b + 1e-9)
+
+
+def test_standing_starts_and_bad_step_starts(first_plan):
+    start, plan = first_plan
+    soles = {f: _sole(p) for f, p in start.foot_pos_w.items()}
+    x = np.r_[start.x0[0:3] + [0.01, 0, 0], np.zeros(3), [0.5, 0.5, 0.5]]
+    standing = start_from_step(_step(STANDING, 0, x, soles, dict(start.foot_surface_ids), executed=-1), TERRAIN, None)
+    np.testing.assert_allclose(standing.x0, np.r_[x[0:6], 0, 0, 0])
+    for f in (LEFT, RIGHT):
+        np.testing.assert_allclose(standing.foot_pos_w[f], start.foot_pos_w[f], atol=1e-9)
+    with pytest.raises(StartError, match="no plan for the executing cycle"):
+        start_from_step(_step(EXECUTING, 1, x, soles, dict(start.foot_surface_ids)), TERRAIN, None)
+    with pytest.raises(StartError, match="unknown surface 999"):
+        start_from_step(_step(STANDING, 0, x, soles, {LEFT: 999, RIGHT: 1}, executed=-1), TERRAIN, None)
+    bad = _step(STANDING, 0, x, soles, dict(start.foot_surface_ids), executed=-1)
+    bad.swing_foot = 1 - bad.swing_foot
+    with pytest.raises(StartError, match="says foot"):
+        start_from_step(bad, TERRAIN, None)
+    with pytest.raises(StartError, match="beyond the terrain"):
+        start_from_step(_step(STANDING, 500, x, soles, dict(start.foot_surface_ids), executed=-1), TERRAIN, None)
+    nan = _step(STANDING, 0, np.full(9, np.nan), soles, dict(start.foot_surface_ids), executed=-1)
+    with pytest.raises(ValueError, match="NaN"):
+        nan.validate()
+
+
+def test_the_to_stops_at_its_deadline(first_plan):
+    start, _ = first_plan
+    loop = RhpLoop(baseline(1), online=True)
+    report, result = loop.run_cycle(TERRAIN, start, None, time_left=lambda: 0.01)
+    assert report.status == TIMEOUT and result.stopped_at_deadline and not result.converged
+    assert result.solve_time_s < 0.2 and "deadline" in report.message
+    report, _ = loop.run_cycle(TERRAIN, start, None, time_left=lambda: -0.1)  # no time left at all: no solve
+    assert report.status == TIMEOUT and report.iterations == 0
+    report, result = loop.run_cycle(TERRAIN, start, None, time_left=lambda: 30.0)
+    assert report.status == ONLINE and result.converged
+    report, _ = loop.run_cycle(TERRAIN, start, None)  # offline: no limit
+    assert report.status in (ONLINE, TIMEOUT) and report.status != FAILED
