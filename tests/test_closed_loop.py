@@ -1,6 +1,7 @@
 """The closed loop through the real graph: MuJoCo Talos (lgrhp-sim) and the whole-body
 controller (lgrhp-controller) as separate processes over loopback DDS, with the planner,
-terrain and recorder for the walks."""
+terrain and recorder for the walks: each cycle planned from the measured state while the
+previous step executes, deadlines enforced in simulated time, the fallback, the exit status."""
 from __future__ import annotations
 
 import re
@@ -57,8 +58,9 @@ def _run(tmp_path, *extra: str, **popen) -> subprocess.Popen:
 
 
 def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
-    from lgrhp_bags.analysis import bag_report, tracking_summary
+    from lgrhp_bags.analysis import bag_report, loop_summary, step_starts, tracking_summary
     from lgrhp_bags.reader import bag_info
+    from lgrhp_core.cycle import EXECUTING, STANDING
 
     proc = _run(tmp_path, "--cycles", "3")
     try:
@@ -72,6 +74,18 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     info = bag_info(bag)
     assert not info.truncated
     assert info.topics["/lgrhp/plan"].count == 3 and info.topics["/lgrhp/cycle_report"].count == 3
+    # the receding-horizon loop: a standing start, then each step starts at its cycle's deadline
+    # with a plan that was ready by then, and asks for the next cycle
+    steps = step_starts(bag)
+    assert [(s.mode, s.executed_cycle, s.plan_cycle) for s in steps] == [
+        (STANDING, -1, 0), (EXECUTING, 0, 1), (EXECUTING, 1, 2), (EXECUTING, 2, -1)]
+    loop = loop_summary(bag)
+    assert loop["on_time"] == 3 and loop["executed"] == 3 and not loop["fallbacks"]
+    for row, nxt in zip(loop["cycles"], steps[1:]):
+        assert row["executed"] and row["ready_time_s"] <= row["deadline_s"]
+        assert nxt.stamp_s - row["deadline_s"] == pytest.approx(0.001, abs=0.0011)  # the first tick at or after it
+    for prev, nxt in zip(steps, steps[1:]):
+        assert nxt.stamp_s == pytest.approx(prev.deadline_s, abs=0.0021)
     assert info.topics["/lgrhp/robot_state"].count > 1000  # every 2 ms
     assert info.topics["/lgrhp/joint_states"].count > 100   # every 20 ms
     summary = tracking_summary(bag)
@@ -81,6 +95,75 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     text = bag_report(bag, tmp_path / "report")
     assert "steps walked: 3" in text and (tmp_path / "report" / "com_tracking.png").stat().st_size > 10000
     assert "robot fell: no" in out
+
+
+def _communicate(proc, timeout_s=600) -> str:
+    try:
+        out, _ = proc.communicate(timeout=timeout_s)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=60)
+    return out
+
+
+def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
+    """A lateral push on the base just before step 1 starts: the cycle planned from that step
+    start (cycle 2) starts off plan 1's end by the deviation measured then, and Talos walks on."""
+    from rclpy.serialization import deserialize_message
+
+    from lgrhp_bags.analysis import step_starts, tracking_summary
+    from lgrhp_bags.reader import BagReader
+    from lgrhp_core.cycle import EXECUTING
+    from lgrhp_core.ros_conversions import cycle_start_from_msg, plan_from_msg
+    from lgrhp_msgs.msg import CentroidalPlan, CycleStart
+
+    proc = _run(tmp_path, "--cycles", "4", "--push-at", "2.9", "--push-force", "0", "100", "0")
+    out = _communicate(proc)
+    assert proc.returncode == 0 and "run succeeded" in out, out
+    assert "push of [0.0, 100.0, 0.0] N" in (tmp_path / "run" / "logs" / "sim.log").read_text()
+    bag = tmp_path / "bags" / "walk"
+    reader = BagReader(bag)
+    plans = {m.cycle: plan_from_msg(m) for m in (deserialize_message(x.data, CentroidalPlan)
+                                                 for x in reader.messages(topics=["/lgrhp/plan"]))}
+    starts = {s.cycle: s for s in (cycle_start_from_msg(deserialize_message(x.data, CycleStart))
+                                   for x in reader.messages(topics=["/lgrhp/cycle_start"]))}
+    steps = [s for s in step_starts(bag) if s.mode == EXECUTING]
+    assert [s.executed_cycle for s in steps] == [0, 1, 2, 3]
+    pushed = steps[1]
+    assert 2.9 + 0.1 <= pushed.stamp_s < 3.3, "the push must end shortly before step 1 starts"
+    plan1 = plans[1]
+    deviation = pushed.measured_x[0:6] - plan1.state(0)[0:6]
+    assert deviation[1] > 0.003, f"the push did not show in the measured state: {deviation}"
+    start2 = starts[2]
+    assert start2.stamp_s == pytest.approx(pushed.stamp_s) and start2.deviation_scale > 0.5
+    moved = start2.x0[0:6] - plan1.state(plan1.executed_end_knot)[0:6]
+    np.testing.assert_allclose(moved, start2.deviation_scale * deviation, atol=1e-9)
+    np.testing.assert_allclose(plans[2].state(0)[0:6], start2.x0[0:6], atol=1e-6)  # planned from it
+    summary = tracking_summary(bag)
+    assert summary["steps_walked"] == 4 and not summary["fell"]
+
+
+def test_missed_deadlines_fall_back_and_fail_the_run(tmp_path):
+    """The 3-step-PH baseline needs about twice a step's time: every attempt at cycle 0 is
+    stopped at its deadline, the robot stands (never executes a late plan), the cycle is planned
+    again from the standing state, and after the last attempt the run fails, saying why."""
+    from lgrhp_bags.analysis import loop_summary, step_starts, tracking_summary
+    from lgrhp_core.cycle import EXECUTING, FALLBACK
+
+    proc = _run(tmp_path, "--cycles", "2", "--prediction-steps", "3")
+    out = _communicate(proc)
+    assert proc.returncode != 0 and "run FAILED" in out and "walked 0 of 2 steps" in out, out
+    bag = tmp_path / "bags" / "walk"
+    loop = loop_summary(bag)
+    assert loop["executed"] == 0 and loop["timeouts"] == loop["planned"] == 3
+    fallbacks = [s for s in step_starts(bag) if s.mode == FALLBACK]
+    assert len(fallbacks) == 3 and all("TIMEOUT" in s.reason for s in fallbacks)
+    assert not any(s.mode == EXECUTING for s in step_starts(bag))
+    for row in loop["cycles"]:  # each solve stopped by its deadline (the compute time is charged)
+        assert row["status"] == "TIMEOUT" and row["compute_s"] <= row["budget_s"] + 0.05
+    assert not tracking_summary(bag)["fell"]
+    assert "cycle 0 had no valid plan at 3 step starts in a row" in (tmp_path / "run" / "logs" / "controller.log").read_text()
 
 
 def test_killing_a_node_mid_run_stops_the_graph(tmp_path):

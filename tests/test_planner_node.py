@@ -34,7 +34,7 @@ def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl_n
     from lgrhp_msgs.msg import CentroidalPlan, CycleReport, Terrain as TerrainMsg
     from lgrhp_planner.checker import check_plan, violations
 
-    planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline",
+    planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline", "-p", "loop:=open",
                                           "-p", "prediction_steps:=1", "-p", "max_cycles:=2"])
     plans, reports = [], []
     rcl_node.create_subscription(CentroidalPlan, "/lgrhp/plan", plans.append, 10)
@@ -67,7 +67,7 @@ def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
     from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_msgs.msg import CycleReport, CycleStart, LocalObjective, Terrain as TerrainMsg
 
-    planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=lgrhp"])
+    planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=lgrhp", "-p", "loop:=open"])
     starts, reports = [], []
     rcl_node.create_subscription(CycleStart, "/lgrhp/cycle_start", starts.append, 10)
     rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)

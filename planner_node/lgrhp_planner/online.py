@@ -37,7 +37,7 @@ from lgrhp_core.terrain import Terrain
 
 
 #: the CoM's lookahead along its start velocity, and the margin inside the polytopes (see above)
-LOOKAHEAD_S = 0.1
+LOOKAHEAD_S = 0.05   # the shortest pre-swing (config planner.double_support_s)
 POLYTOPE_MARGIN_M = 0.01
 
 
@@ -65,9 +65,10 @@ def predicted_state(plan: Plan, measured_x: np.ndarray, limits=None) -> tuple[np
     for a, b in limits or []:
         for c, dc in ((x[0:3], dev[0:3]), (x[0:3] + LOOKAHEAD_S * x[3:6], dev[0:3] + LOOKAHEAD_S * dev[3:6])):
             # c + s dc keeps a row while s slope <= room; a row the plan itself is already beyond
-            # (its CoM leaving the rear foot's polytope) only keeps the deviation from going further
-            room, slope = np.maximum(b - a @ c, 0.0), a @ dc
-            grows = slope > 1e-12
+            # (its CoM on the way out of the rear foot's polytope, which the TO's short pre-swing
+            # allows) does not limit it
+            room, slope = b - a @ c, a @ dc
+            grows = (slope > 1e-12) & (room >= 0.0)
             if grows.any():
                 scale = min(scale, float(np.min(room[grows] / slope[grows])))
     x[0:6] += scale * dev

@@ -3,8 +3,8 @@
 Closed loop (``loop`` = 'closed', the default of ``./lgrhp run``): the controller announces
 every step boundary on ``/lgrhp/step_start`` with the robot's measured state. For each one that
 asks for a cycle, the planner builds the cycle's start from the measurement
-(:mod:`lgrhp_planner.online`), for LG-RHP announces it on ``/lgrhp/cycle_start`` and waits for
-the oracle's ``/lgrhp/local_objective``, solves the TO with the time left to the cycle's deadline
+(:mod:`lgrhp_planner.online`), announces it on ``/lgrhp/cycle_start`` (for LG-RHP, and waits for
+the oracle's ``/lgrhp/local_objective``), solves the TO with the time left to the cycle's deadline
 as its wall-time limit, and publishes ``/lgrhp/plan`` (stamped with its execution start = the
 deadline, and the time it became usable) and ``/lgrhp/cycle_report``. Time left:
 
@@ -248,6 +248,8 @@ class Planner(Node):
             self.get_logger().error(f"cycle {cycle}: {exc}")
             self._publish(self._failed(cycle, str(exc), stamp_s, deadline_s), None)
             return
+        if self.method != "lgrhp":  # LG-RHP's goes to the oracle; every method's start is recorded
+            self.pub_start.publish(conv.cycle_start_to_msg(start))
         if start.deviation_scale < 1.0:
             self.get_logger().info(f"cycle {cycle}: {100 * start.deviation_scale:.0f}% of the measured deviation carried "
                                    f"into the start (kinematic polytopes)")
