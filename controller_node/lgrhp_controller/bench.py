@@ -1,18 +1,28 @@
-"""Closed-loop benchmark (``./lgrhp bench closed-loop``): real-time factor and walking quality.
+"""Closed-loop benchmark (``./lgrhp bench closed-loop``): the receding-horizon loop through the
+real graph, per mode, method and held-out terrain.
 
-Cases, each a real graph run (separate processes over loopback DDS, synchronized simulator):
+Cases, each a real graph run (separate processes over loopback DDS):
 
 - ``stand``: lgrhp-sim + lgrhp-controller only, Talos standing for ``--stand-seconds``;
-- ``walk``: the full graph of ``./lgrhp run`` (terrain, planner, oracle for LG-RHP, sim,
-  controller, recorder) walking ``--cycles`` steps of each ``--seeds`` CS1 terrain.
+- CS1: the full 28-step episode on each ``--cs1-seeds`` held-out terrain;
+- CS2: the 12-step episode on each ``--cs2-seeds`` held-out terrain (default: the first
+  ``--cs2`` held-out terrains whose ground truth walks their window in the offline evaluation),
+  judged over the large slope: the window (3 cycles before the landing on it, it, 2 after);
 
-The real-time factor is the simulator's own whole-run figure (simulated / wall time, logged at
-exit); walking quality comes from the recorded bag (:mod:`lgrhp_bags.analysis`). Results go to
-``controller_node/benchmarks/closed_loop.{md,json}``; run it on an otherwise idle machine.
+for each ``--modes`` (synchronized, realtime) and ``--methods`` (LG-RHP; the baseline with the
+paper's prediction horizon: 1 step on CS1, 2 on CS2). Per run: cycles planned and on time,
+deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, the simulator's
+real-time factor; next to it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the
+same terrain (``oracle_node/data/evaluation/cycles.csv``).
+
+Results: ``controller_node/benchmarks/closed_loop.{md,json}``. Each finished run is stored at
+once, so an interrupted benchmark resumes where it stopped (``--fresh`` starts over). Run it on
+an otherwise idle machine: the real-time factor and the compute times are timings.
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import re
 import subprocess
@@ -21,12 +31,39 @@ import tempfile
 from pathlib import Path
 
 OUT_DIR = Path(__file__).resolve().parents[1] / "benchmarks"
+EVALUATION_DIR = Path(__file__).resolve().parents[2] / "oracle_node" / "data" / "evaluation"
+CS1_HELD_OUT = [4, 9, 14, 19, 24, 29, 34, 39]
+PREDICTION_STEPS = {"CS1": 1, "CS2": 2}   # the paper's baselines
+OFFLINE_METHOD = {("lgrhp", "CS1"): "LG-RHP", ("lgrhp", "CS2"): "LG-RHP",
+                  ("baseline", "CS1"): "baseline 1-step PH", ("baseline", "CS2"): "baseline 2-step PH"}
 
 
 def sim_rtf(log: Path) -> float:
     """The whole-run real-time factor from the simulator's log."""
-    found = re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text())
+    found = re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text()) if log.exists() else []
     return float(found[-1]) if found else float("nan")
+
+
+def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
+    """{(terrain name, offline method): (online cycles, cycles)} of the offline evaluation."""
+    out: dict = {}
+    if not path.exists():
+        return out
+    with path.open() as f:
+        for row in csv.DictReader(f):
+            key = (row["terrain"], row["method"])
+            on, n = out.get(key, (0, 0))
+            out[key] = (on + (row["status"] == "ONLINE"), n + 1)
+    return out
+
+
+def walkable_cs2_seeds(path: Path = EVALUATION_DIR / "episodes.csv") -> list[int]:
+    """Held-out CS2 seeds whose window the 3-step-PH ground truth walks offline."""
+    if not path.exists():
+        return []
+    with path.open() as f:
+        rows = [r for r in csv.DictReader(f) if r["family"] == "CS2" and r["method"].startswith("ground truth")]
+    return sorted(int(r["terrain"].split("_")[1]) for r in rows if r["outcome"] != "fail")
 
 
 def stand(seconds: float, work: Path) -> dict:
@@ -38,27 +75,82 @@ def stand(seconds: float, work: Path) -> dict:
     nodes = {"sim": f"lgrhp-sim --ros-args -p terrain_file:={terrain} -p duration_s:={seconds}",
              "controller": "lgrhp-controller"}
     run = launch(nodes, work / "stand")
-    return {"case": "stand (sim + controller)", "exit": run.returncode, "sim_s": seconds,
+    return {"case": "stand", "exit": run.returncode, "sim_s": seconds,
             "real_time_factor": sim_rtf(work / "stand" / "logs" / "sim.log")}
 
 
-def walk(seed: int, cycles: int, method: str, work: Path) -> dict:
-    from lgrhp_bags.analysis import cycle_reports, tracking_summary
+def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
+    """One ./lgrhp run of the whole episode, summarised from its bag."""
+    from lgrhp_bags.analysis import loop_summary, tracking_summary
+    from lgrhp_core.terrain_gen import episode_window, generate_terrain
 
-    name = f"walk_CS1_{seed:05d}"
-    cmd = [sys.executable, "-P", "-m", "lgrhp_cli", "run", "--family", "CS1", "--seed", str(seed), "--cycles", str(cycles),
-           "--method", method, "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name)]
+    name = f"{family}_{seed:05d}_{method}_{mode}"
+    cmd = [sys.executable, "-P", "-m", "lgrhp_cli", "run", "--family", family, "--seed", str(seed), "--cycles", "0",
+           "--method", method, "--prediction-steps", str(PREDICTION_STEPS[family]), "--sim-mode", mode,
+           "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     bag = work / "bags" / name
     summary = tracking_summary(bag) if bag.exists() else {}
-    reports = cycle_reports(bag) if bag.exists() else []
-    online = sum(r.status == 0 for r in reports)
+    loop = loop_summary(bag) if bag.exists() else {"planned": 0, "on_time": 0, "timeouts": 0, "failed": 0, "fallbacks": []}
     landings = [e for _, e in summary.get("landing_errors_m", [])]
-    return {"case": f"walk CS1 seed {seed} ({method})", "exit": proc.returncode, "sim_s": summary.get("sim_time_s", 0.0),
-            "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"), "steps_walked": summary.get("steps_walked", 0),
-            "fell": summary.get("fell"), "com_rms_m": summary.get("com_rms_m"),
-            "landing_max_m": max(landings, default=float("nan")), "cycles_online": f"{online}/{len(reports)}",
-            "controller_ms": 1000 * summary.get("qp_time_mean_s", float("nan"))}
+    terrain = generate_terrain(family, seed)
+    first, length = episode_window(terrain)
+    window_end = first + length  # CS1: the whole episode
+    verdict = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-300:]
+    return {"case": name, "family": family, "seed": seed, "terrain": terrain.name, "method": method, "mode": mode,
+            "exit": proc.returncode, "verdict": verdict, "sim_s": summary.get("sim_time_s", 0.0),
+            "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
+            "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],
+            "failed_cycles": loop["failed"], "fallbacks": len(loop["fallbacks"]),
+            "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
+            "steps_walked": summary.get("steps_walked", 0), "episode_steps": terrain.episode_steps,
+            "window_end": window_end, "fell": bool(summary.get("fell")),
+            "crossed": summary.get("steps_walked", 0) >= window_end and not summary.get("fell"),
+            "com_rms_m": summary.get("com_rms_m", float("nan")),
+            "landing_max_m": max(landings, default=float("nan"))}
+
+
+def _pct(a: int, b: int) -> str:
+    return f"{100 * a / b:.1f}%" if b else "-"
+
+
+def table(rows: list[dict], offline: dict) -> str:
+    lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
+             "over the window | fell | CoM RMS | worst landing | real-time factor | offline on time |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        if r["case"] == "stand":
+            lines.append(f"| stand (sim + controller) | - | synchronized | {r['exit']} | - | - | - | - | - | - | - | - | "
+                         f"{r['real_time_factor']:.2f} | - |")
+            continue
+        on, n = offline.get((r["terrain"], OFFLINE_METHOD[(r["method"], r["family"])]), (0, 0))
+        lines.append(
+            f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
+            f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
+            f"{'yes' if r['crossed'] else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
+            f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {_pct(on, n)} |")
+    return "\n".join(lines)
+
+
+def totals(rows: list[dict], offline: dict) -> str:
+    """Per family, method and mode: on-time rate against the offline one on the same terrains,
+    episodes walked, windows crossed, falls."""
+    lines = ["| family | method | mode | runs | cycles on time (graph) | offline on time, same terrains | "
+             "deadlines missed | fallbacks | whole episode walked | window crossed without a fall | fell |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    groups: dict = {}
+    for r in rows:
+        if r["case"] != "stand":
+            groups.setdefault((r["family"], r["method"], r["mode"]), []).append(r)
+    for (family, method, mode), rs in sorted(groups.items()):
+        on, n = sum(r["on_time"] for r in rs), sum(r["cycles"] for r in rs)
+        off = [offline.get((r["terrain"], OFFLINE_METHOD[(method, family)]), (0, 0)) for r in rs]
+        off_on, off_n = sum(a for a, _ in off), sum(b for _, b in off)
+        walked = sum(r["steps_walked"] >= r["episode_steps"] and not r["fell"] for r in rs)
+        lines.append(f"| {family} | {method} | {mode} | {len(rs)} | {_pct(on, n)} ({on}/{n}) | {_pct(off_on, off_n)} | "
+                     f"{sum(r['deadlines_missed'] for r in rs)} | {sum(r['fallbacks'] for r in rs)} | {walked}/{len(rs)} | "
+                     f"{sum(r['crossed'] for r in rs)}/{len(rs)} | {sum(r['fell'] for r in rs)}/{len(rs)} |")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,28 +158,35 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="./lgrhp bench closed-loop", description=__doc__.split("\n\n")[0])
     parser.add_argument("--stand-seconds", type=float, default=10.0)
-    parser.add_argument("--seeds", type=int, nargs="*", default=[0, 4, 9, 14])
-    parser.add_argument("--cycles", type=int, default=12)
-    parser.add_argument("--method", default="lgrhp", choices=["lgrhp", "baseline"])
+    parser.add_argument("--cs1-seeds", type=int, nargs="*", default=CS1_HELD_OUT)
+    parser.add_argument("--cs2", type=int, default=10, help="the first N held-out CS2 terrains the ground truth walks")
+    parser.add_argument("--cs2-seeds", type=int, nargs="*", help="these CS2 seeds instead")
+    parser.add_argument("--methods", nargs="+", default=["lgrhp", "baseline"], choices=["lgrhp", "baseline"])
+    parser.add_argument("--modes", nargs="+", default=["synchronized", "realtime"], choices=["synchronized", "realtime"])
     parser.add_argument("--out", type=Path, default=OUT_DIR)
+    parser.add_argument("--fresh", action="store_true", help="forget the stored runs and start over")
     args = parser.parse_args(argv)
-    rows = []
+    cs2 = args.cs2_seeds if args.cs2_seeds is not None else walkable_cs2_seeds()[:args.cs2]
+    jobs = [("stand", None, None, None)]
+    for method in args.methods:
+        for mode in args.modes:
+            jobs += [("CS1", s, method, mode) for s in args.cs1_seeds] + [("CS2", s, method, mode) for s in cs2]
+    args.out.mkdir(parents=True, exist_ok=True)
+    store = args.out / "closed_loop.json"
+    done = {} if args.fresh or not store.exists() else {r["case"]: r for r in json.loads(store.read_text())}
     with tempfile.TemporaryDirectory(prefix="lgrhp-bench-") as tmp:
         work = Path(tmp)
-        jobs = [("stand", None)] + [("walk", s) for s in args.seeds]
-        for kind, seed in tqdm(jobs, desc="closed-loop runs", unit="run"):
-            rows.append(stand(args.stand_seconds, work) if kind == "stand" else walk(seed, args.cycles, args.method, work))
-    lines = ["| case | exit | simulated | real-time factor | steps walked | fell | CoM RMS | worst landing | cycles online | controller per tick |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for r in rows:
-        walkrow = "steps_walked" in r
-        lines.append(f"| {r['case']} | {r['exit']} | {r['sim_s']:.1f} s | {r['real_time_factor']:.2f} | "
-                     + (f"{r['steps_walked']} | {'yes' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
-                        f"{1000 * r['landing_max_m']:.1f} mm | {r['cycles_online']} | {r['controller_ms']:.2f} ms |"
-                        if walkrow else "- | - | - | - | - | - |"))
-    table = "\n".join(lines)
-    print(table)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "closed_loop.md").write_text(f"`./lgrhp bench closed-loop {' '.join(argv or [])}`\n\n{table}\n")
-    (args.out / "closed_loop.json").write_text(json.dumps(rows, indent=1) + "\n")
+        for family, seed, method, mode in tqdm(jobs, desc="closed-loop runs", unit="run"):
+            case = "stand" if family == "stand" else f"{family}_{seed:05d}_{method}_{mode}"
+            if case in done:
+                continue
+            done[case] = stand(args.stand_seconds, work) if family == "stand" else walk(family, seed, method, mode, work)
+            store.write_text(json.dumps(list(done.values()), indent=1) + "\n")
+    order = {("stand" if f == "stand" else f"{f}_{s:05d}_{m}_{mo}"): i for i, (f, s, m, mo) in enumerate(jobs)}
+    rows = sorted((r for r in done.values() if r["case"] in order), key=lambda r: order[r["case"]])
+    offline = offline_rates()
+    text = (f"`./lgrhp bench closed-loop {' '.join(argv or [])}`\n\n## Totals\n\n{totals(rows, offline)}\n\n"
+            f"## Runs\n\n{table(rows, offline)}\n")
+    print(text)
+    (args.out / "closed_loop.md").write_text(text)
     return 0
