@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_helpers import venv_script, wait_for
+from ros_helpers import venv_script
 
 
 def _spin_until(node, predicate, timeout_s, what):
@@ -91,7 +91,7 @@ def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
 
 def test_closed_loop_planner_plans_step_starts_and_rejects_bad_ones(processes, rcl_node):
     from lgrhp_core.cycle import FAILED, STANDING, StepStart
-    from lgrhp_core.ros_conversions import plan_from_msg, s_to_stamp, step_start_to_msg, stamp_to_s, terrain_to_msg
+    from lgrhp_core.ros_conversions import plan_from_msg, step_start_to_msg, stamp_to_s, terrain_to_msg
     from lgrhp_core.stance import initial_start
     from lgrhp_core.talos import load_talos
     from lgrhp_core.terrain_gen import generate_terrain

@@ -7,7 +7,7 @@ Cases, each a real graph run (separate processes over loopback DDS):
 - CS1: the full 28-step episode on each ``--cs1-seeds`` held-out terrain;
 - CS2: the 12-step episode on each ``--cs2-seeds`` held-out terrain (default: the first
   ``--cs2`` held-out terrains whose ground truth walks their window in the offline evaluation),
-  judged over the large slope: the window (3 cycles before the landing on it, it, 2 after);
+  judged over the large slope: its window (3 cycles before the landing on it, it, 2 after) walked;
 
 for each ``--modes`` (synchronized, realtime) and ``--methods`` (LG-RHP; the baseline with the
 paper's prediction horizon: 1 step on CS1, 2 on CS2). Per run: cycles planned and on time,
@@ -105,9 +105,14 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
             "steps_walked": summary.get("steps_walked", 0), "episode_steps": terrain.episode_steps,
             "window_end": window_end, "fell": bool(summary.get("fell")),
-            "crossed": summary.get("steps_walked", 0) >= window_end and not summary.get("fell"),
             "com_rms_m": summary.get("com_rms_m", float("nan")),
             "landing_max_m": max(landings, default=float("nan"))}
+
+
+def crossed(r: dict) -> bool:
+    """Every step of the evaluated window walked (CS2: over the large slope and 2 steps beyond;
+    CS1: the whole episode); a robot that fell walks no further steps."""
+    return r["steps_walked"] >= r["window_end"]
 
 
 def _pct(a: int, b: int) -> str:
@@ -116,7 +121,7 @@ def _pct(a: int, b: int) -> str:
 
 def table(rows: list[dict], offline: dict) -> str:
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
-             "over the window | fell | CoM RMS | worst landing | real-time factor | offline on time |",
+             "window walked | fell | CoM RMS | worst landing | real-time factor | offline on time |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["case"] == "stand":
@@ -127,7 +132,7 @@ def table(rows: list[dict], offline: dict) -> str:
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
-            f"{'yes' if r['crossed'] else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
+            f"{'yes' if crossed(r) else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
             f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {_pct(on, n)} |")
     return "\n".join(lines)
 
@@ -136,7 +141,7 @@ def totals(rows: list[dict], offline: dict) -> str:
     """Per family, method and mode: on-time rate against the offline one on the same terrains,
     episodes walked, windows crossed, falls."""
     lines = ["| family | method | mode | runs | cycles on time (graph) | offline on time, same terrains | "
-             "deadlines missed | fallbacks | whole episode walked | window crossed without a fall | fell |",
+             "deadlines missed | fallbacks | whole episode walked | window walked | fell |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups: dict = {}
     for r in rows:
@@ -149,7 +154,7 @@ def totals(rows: list[dict], offline: dict) -> str:
         walked = sum(r["steps_walked"] >= r["episode_steps"] and not r["fell"] for r in rs)
         lines.append(f"| {family} | {method} | {mode} | {len(rs)} | {_pct(on, n)} ({on}/{n}) | {_pct(off_on, off_n)} | "
                      f"{sum(r['deadlines_missed'] for r in rs)} | {sum(r['fallbacks'] for r in rs)} | {walked}/{len(rs)} | "
-                     f"{sum(r['crossed'] for r in rs)}/{len(rs)} | {sum(r['fell'] for r in rs)}/{len(rs)} |")
+                     f"{sum(crossed(r) for r in rs)}/{len(rs)} | {sum(r['fell'] for r in rs)}/{len(rs)} |")
     return "\n".join(lines)
 
 

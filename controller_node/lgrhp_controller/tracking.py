@@ -214,7 +214,3 @@ class PlanSchedule:
     def waiting(self) -> bool:
         """Synchronized: held at a boundary for the planner's verdict."""
         return self._waiting_since is not None
-
-
-def other_foot(foot: int) -> int:
-    return RIGHT if foot == LEFT else LEFT
