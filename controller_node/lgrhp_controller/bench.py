@@ -170,6 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--modes", nargs="+", default=["synchronized", "realtime"], choices=["synchronized", "realtime"])
     parser.add_argument("--out", type=Path, default=OUT_DIR)
     parser.add_argument("--fresh", action="store_true", help="forget the stored runs and start over")
+    parser.add_argument("--redo", action="store_true", help="run the selected cases again, keep the other stored runs")
     args = parser.parse_args(argv)
     cs2 = args.cs2_seeds if args.cs2_seeds is not None else walkable_cs2_seeds()[:args.cs2]
     jobs = [("stand", None, None, None)]
@@ -183,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp)
         for family, seed, method, mode in tqdm(jobs, desc="closed-loop runs", unit="run"):
             case = "stand" if family == "stand" else f"{family}_{seed:05d}_{method}_{mode}"
-            if case in done:
+            if case in done and not args.redo:
                 continue
             done[case] = stand(args.stand_seconds, work) if family == "stand" else walk(family, seed, method, mode, work)
             store.write_text(json.dumps(list(done.values()), indent=1) + "\n")

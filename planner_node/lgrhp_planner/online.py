@@ -24,6 +24,14 @@ step k, t_k + duration of step k, which is its deadline. At t_k both feet are on
 
 A STANDING step start (the start of a run, the end of a fallback stand) plans from the measured
 standing state itself: both soles measured, the measured CoM position and velocity, L = 0.
+
+The measured start can leave the TO without a solution where the plan's own prediction has one:
+the kinematic polytopes are a conservative inner set, and a foot that landed 6-8 mm from its
+planned spot can make the two start feet's polytopes too thin for any CoM path (seen on CS1
+seed 29, where every start from the measured feet, standing ones included, was infeasible and
+every start from the planned feet solved). ``predicted=True`` gives that second start, which
+the planner tries when the first fails and time is left: the feet where the plans put them,
+the CoM as predicted by the executing plan (EXECUTING) or measured (STANDING).
 """
 from __future__ import annotations
 
@@ -88,9 +96,12 @@ def polytope_halfspaces(foot: int, foot_pos_w: np.ndarray, surface) -> tuple[np.
     return a, poly.b - POLYTOPE_MARGIN_M + a @ np.asarray(foot_pos_w, float)
 
 
-def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None) -> CycleStart:
+def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None, predicted: bool = False,
+                    previous: Plan | None = None) -> CycleStart:
     """The CycleStart of ``step.plan_cycle``. ``executing``: the plan whose step starts at
-    ``step`` (EXECUTING); None for a STANDING step start. Raises StartError."""
+    ``step`` (EXECUTING); None for a STANDING step start. ``predicted``: the feet where the plans
+    put them (``previous``: the last executed plan, for a STANDING start; none: the terrain's
+    start feet) and, for EXECUTING, the CoM state of the plan's end. Raises StartError."""
     cycle = step.plan_cycle
     if cycle < 0:
         raise StartError("the step start asks for no cycle")
@@ -114,10 +125,20 @@ def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None) -
             raise StartError(f"cycle {cycle}: the executing plan swings foot {executing.swing_foot}, expected {stance}")
         feet[stance] = executing.foot_pos_w[2].copy()
         surfaces[stance] = int(executing.foot_surface_ids[2])
-        limits = [polytope_halfspaces(f, feet[f], terrain.surface(surfaces[f])) for f in (LEFT, RIGHT)]
-        x0, scale = predicted_state(executing, step.measured_x, limits)
+        if predicted:
+            feet[swing] = executing.foot_pos_w[1].copy()
+            x0, scale = executing.state(executing.executed_end_knot), 0.0
+        else:
+            limits = [polytope_halfspaces(f, feet[f], terrain.surface(surfaces[f])) for f in (LEFT, RIGHT)]
+            x0, scale = predicted_state(executing, step.measured_x, limits)
     elif step.mode == STANDING:
         x0, scale = np.r_[np.asarray(step.measured_x, float)[0:6], np.zeros(3)], 1.0
+        if predicted and previous is not None:
+            feet = {int(previous.foot_ids[1]): previous.foot_pos_w[1].copy(), int(previous.foot_ids[2]): previous.foot_pos_w[2].copy()}
+        elif predicted:
+            from lgrhp_core.stance import initial_feet
+
+            feet = initial_feet(terrain)[0]
     else:
         raise StartError(f"a {step.mode_name} step start asks for no cycle")
     if surfaces[stance] != terrain.sequence[1 + cycle][1]:

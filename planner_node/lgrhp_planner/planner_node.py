@@ -242,17 +242,13 @@ class Planner(Node):
         if step.executed_cycle >= 0 and step.mode == 0:
             entry = self.plans.get(step.executed_cycle)
             executing = entry[1] if entry is not None and abs(entry[0] - step.stamp_s) < 0.05 else None
+        previous = self.plans.get(cycle - 1, (0.0, None))[1]
         try:
             start = start_from_step(step, self.terrain, executing)
         except StartError as exc:
             self.get_logger().error(f"cycle {cycle}: {exc}")
             self._publish(self._failed(cycle, str(exc), stamp_s, deadline_s), None)
             return
-        if self.method != "lgrhp":  # LG-RHP's goes to the oracle; every method's start is recorded
-            self.pub_start.publish(conv.cycle_start_to_msg(start))
-        if start.deviation_scale < 1.0:
-            self.get_logger().info(f"cycle {cycle}: {100 * start.deviation_scale:.0f}% of the measured deviation carried "
-                                   f"into the start (kinematic polytopes)")
         budget = start.time_budget_s
         if self.sim_mode == "synchronized":
             # compute time is charged as simulated time: the time left is the budget minus it
@@ -260,7 +256,18 @@ class Planner(Node):
         else:
             self._time_left = lambda: deadline_s - self._sim_now_s() - DELIVERY_MARGIN_S
         try:
-            report, result = self.loop.run_cycle(self.terrain, start, self.results.get(cycle - 2), time_left=self._time_left)
+            report, result = self._plan(start, cycle)
+            if report.status == FAILED and self._time_left() > 0:
+                # the measured start has no solution: try the plans' own prediction of it
+                first = f"{report.solver_status} from the measured start"
+                predicted = start_from_step(step, self.terrain, executing, predicted=True, previous=previous)
+                self.get_logger().warning(f"cycle {cycle}: {first}; planning from the predicted start")
+                oracle_s, solve_s = report.oracle_time_s, report.solve_time_s
+                report, result = self._plan(predicted, cycle)
+                report.oracle_time_s += oracle_s
+                report.solve_time_s += solve_s
+                report.total_time_s = report.oracle_time_s + report.solve_time_s
+                report.message = f"{first}; then from the predicted start" + (f": {report.message}" if report.message else "")
         finally:
             self._time_left = None
         compute_s = time.perf_counter() - t_wall0
@@ -274,6 +281,14 @@ class Planner(Node):
         else:
             report.ready_time_s = 0.0
         self._publish(report, plan, start_time_s=deadline_s)
+
+    def _plan(self, start, cycle: int):
+        if self.method != "lgrhp":  # LG-RHP's goes to the oracle; every method's start is recorded
+            self.pub_start.publish(conv.cycle_start_to_msg(start))
+        if start.deviation_scale < 1.0:
+            self.get_logger().info(f"cycle {cycle}: {100 * start.deviation_scale:.0f}% of the measured deviation carried "
+                                   f"into the start")
+        return self.loop.run_cycle(self.terrain, start, self.results.get(cycle - 2), time_left=self._time_left)
 
     def _sim_now_s(self) -> float:
         """The simulated time now: the node's clock (``use_sim_time``: the last /clock) after

@@ -113,3 +113,24 @@ def test_the_to_stops_at_its_deadline(first_plan):
     assert report.status == ONLINE and result.converged
     report, _ = loop.run_cycle(TERRAIN, start, None)  # offline: no limit
     assert report.status in (ONLINE, TIMEOUT) and report.status != FAILED
+
+
+def test_the_predicted_start_puts_the_feet_where_the_plans_put_them(first_plan):
+    start, plan = first_plan
+    stance = plan.swing_foot
+    swing = RIGHT if stance == LEFT else LEFT
+    measured = plan.state(0) + np.r_[0.01, 0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
+    soles = {swing: _sole(start.foot_pos_w[swing] + [-0.006, -0.007, 0.0]), stance: _sole(start.foot_pos_w[stance])}
+    step = _step(EXECUTING, 1, measured, soles, dict(start.foot_surface_ids))
+    nxt = start_from_step(step, TERRAIN, plan, predicted=True)
+    np.testing.assert_allclose(nxt.x0, plan.state(plan.executed_end_knot))
+    assert nxt.deviation_scale == 0.0
+    np.testing.assert_allclose(nxt.foot_pos_w[swing], plan.foot_pos_w[1])
+    np.testing.assert_allclose(nxt.foot_pos_w[stance], plan.foot_pos_w[2])
+    # standing after a fallback: the measured CoM, the feet of the last executed plan
+    standing = _step(STANDING, 1, measured, soles, {swing: start.foot_surface_ids[swing], stance: int(plan.foot_surface_ids[2])},
+                     executed=-1)
+    nxt = start_from_step(standing, TERRAIN, None, predicted=True, previous=plan)
+    np.testing.assert_allclose(nxt.x0[0:6], measured[0:6])
+    np.testing.assert_allclose(nxt.foot_pos_w[swing], plan.foot_pos_w[1])
+    np.testing.assert_allclose(nxt.foot_pos_w[stance], plan.foot_pos_w[2])
