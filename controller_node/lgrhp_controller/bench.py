@@ -97,6 +97,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     first, length = episode_window(terrain)
     window_end = first + length  # CS1: the whole episode
     verdict = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else proc.stderr[-300:]
+    verdict = verdict.split("; bag: ")[0]  # the bag was in a temporary folder
     return {"case": name, "family": family, "seed": seed, "terrain": terrain.name, "method": method, "mode": mode,
             "exit": proc.returncode, "verdict": verdict, "sim_s": summary.get("sim_time_s", 0.0),
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
