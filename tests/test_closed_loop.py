@@ -4,6 +4,7 @@ terrain and recorder for the walks: each cycle planned from the measured state w
 previous step executes, deadlines enforced in simulated time, the fallback, the exit status."""
 from __future__ import annotations
 
+import argparse
 import re
 import signal
 import subprocess
@@ -144,26 +145,41 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     assert summary["steps_walked"] == 4 and not summary["fell"]
 
 
-def test_missed_deadlines_fall_back_and_fail_the_run(tmp_path):
-    """The 3-step-PH baseline needs about twice a step's time: every attempt at cycle 0 is
-    stopped at its deadline, the robot stands (never executes a late plan), the cycle is planned
-    again from the standing state, and after the last attempt the run fails, saying why."""
+def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_path):
+    """Cycle 0 gets 0.3 s while the robot stands (the controller's standing_budget_s), less than the
+    1-step-PH baseline needs: every attempt is stopped at its deadline, the robot stands (a late
+    plan is never executed), the cycle is planned again from the standing state, and after the
+    third attempt the episode has failed and the run's verdict says so."""
     from lgrhp_bags.analysis import loop_summary, step_starts, tracking_summary
-    from lgrhp_core.cycle import EXECUTING, FALLBACK
+    from lgrhp_cli.__main__ import run_verdict
+    from lgrhp_core.cycle import EXECUTING, FALLBACK, STANDING
 
-    proc = _run(tmp_path, "--cycles", "2", "--prediction-steps", "3")
-    out = _communicate(proc)
-    assert proc.returncode != 0 and "run FAILED" in out and "walked 0 of 2 steps" in out, out
-    bag = tmp_path / "bags" / "walk"
+    sim_time = "-p use_sim_time:=true"
+    nodes = {
+        "recorder": f"{venv_script('lgrhp-recorder')} --ros-args -p output_dir:={tmp_path / 'bags'} -p bag_name:=miss",
+        "terrain": f"{venv_script('lgrhp-terrain')} --ros-args -p family:=flat {sim_time}",
+        "planner": f"{venv_script('lgrhp-planner')} --ros-args -p method:=baseline -p prediction_steps:=1 "
+                   f"-p wait_for_subscribers_s:=10.0 {sim_time}",
+        "sim": f"{venv_script('lgrhp-sim')} --ros-args -p wait_for_recorder_s:=20.0",
+        "controller": f"{venv_script('lgrhp-controller')} --ros-args -p expected_cycles:=2 -p standing_budget_s:=0.3 "
+                      f"-p fallback_stand_s:=0.5",
+    }
+    proc = processes.start("launcher", [LAUNCHER, "--run-dir", str(tmp_path / "run"), "--domain-id", ros_env["ROS_DOMAIN_ID"],
+                                        *[f"{k}={v}" for k, v in nodes.items()]])
+    assert proc.wait(timeout=300) == 0, proc.log_path.read_text()  # the controller ends the run
+    bag = tmp_path / "bags" / "miss"
     loop = loop_summary(bag)
-    assert loop["executed"] == 0 and loop["timeouts"] == loop["planned"] == 3
-    fallbacks = [s for s in step_starts(bag) if s.mode == FALLBACK]
-    assert len(fallbacks) == 3 and all("TIMEOUT" in s.reason for s in fallbacks)
-    assert not any(s.mode == EXECUTING for s in step_starts(bag))
+    assert loop["executed"] == 0 and loop["timeouts"] == loop["planned"] == 3, loop
+    steps = step_starts(bag)
+    assert [s.mode for s in steps] == [STANDING, FALLBACK, STANDING, FALLBACK, STANDING, FALLBACK]
+    assert all("TIMEOUT" in s.reason for s in steps if s.mode == FALLBACK)
+    assert not any(s.mode == EXECUTING for s in steps)
     for row in loop["cycles"]:  # each solve stopped by its deadline (the compute time is charged)
-        assert row["status"] == "TIMEOUT" and row["compute_s"] <= row["budget_s"] + 0.05
+        assert row["status"] == "TIMEOUT" and row["compute_s"] <= row["budget_s"] + 0.05 and row["budget_s"] == pytest.approx(0.3)
     assert not tracking_summary(bag)["fell"]
     assert "cycle 0 had no valid plan at 3 step starts in a row" in (tmp_path / "run" / "logs" / "controller.log").read_text()
+    problems = run_verdict(argparse.Namespace(no_sim=False), bag, 2, 0)
+    assert problems == ["the episode failed: walked 0 of 2 steps"]
 
 
 def test_killing_a_node_mid_run_stops_the_graph(tmp_path):

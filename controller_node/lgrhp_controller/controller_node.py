@@ -22,9 +22,10 @@ outcome from the bag. Bad input (a plan with NaN or mismatched sizes, a plan for
 cycle or start time, a state with NaN, wrong sizes or an older stamp) is logged and ignored.
 
 Parameters: ``mode`` ('synchronized' | 'realtime'), ``expected_cycles``, ``final_stand_s``,
-``tracking_error_period_s``, ``command_latency_periods``, ``wait_for_planner_s``; the loop's
-timing (standing budget, fallback stand, attempts, verdict timeout) and the fall threshold come
-from the config's ``controller:`` section.
+``tracking_error_period_s``, ``command_latency_periods``, ``wait_for_planner_s``, and the loop's
+timing ``standing_budget_s``, ``fallback_stand_s``, ``max_attempts``, ``verdict_timeout_s``
+(defaults: the config's ``controller.loop``); the fall threshold is the config's
+``controller.fall_com_error_m``.
 """
 from __future__ import annotations
 
@@ -70,7 +71,8 @@ class Controller(Node):
         self.wait_for_planner_s = float(self.declare_parameter("wait_for_planner_s", 120.0).value)
         self.wbc = WholeBodyController()
         cfg = self.wbc.cfg
-        self.loop_cfg = cfg["loop"]
+        # the loop's timing: the config's values unless set as parameters
+        self.loop_cfg = {name: self.declare_parameter(name, value).value for name, value in cfg["loop"].items()}
         self.fall_com_error_m = float(cfg["fall_com_error_m"])
         self.schedule = None  # built with the terrain
         self.names = self.wbc.joint_names
