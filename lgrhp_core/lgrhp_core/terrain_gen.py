@@ -1,4 +1,4 @@
-"""Seeded generators of the terrain families of DESIGN.md.
+"""Seeded generators of the terrain families of docs/design.md.
 
 Two columns of patches (left y in [0, W], right y in [-W, 0]), each patch L long in x.
 Patch k of a column is centred at x = k L; the start patches (k = 0) are flat, every other
