@@ -119,7 +119,8 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     from lgrhp_core.ros_conversions import cycle_start_from_msg, plan_from_msg
     from lgrhp_msgs.msg import CentroidalPlan, CycleStart
 
-    proc = _run(tmp_path, "--cycles", "4", "--push-at", "2.9", "--push-force", "0", "100", "0")
+    # LG-RHP: its cycles take a tenth of their budget, so the steps start on time even on a busy machine
+    proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "4", "--push-at", "3.3", "--push-force", "0", "100", "0")
     out = _communicate(proc)
     assert proc.returncode == 0 and "run succeeded" in out, out
     assert "push of [0.0, 100.0, 0.0] N" in (tmp_path / "run" / "logs" / "sim.log").read_text()
@@ -132,7 +133,7 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     steps = [s for s in step_starts(bag) if s.mode == EXECUTING]
     assert [s.executed_cycle for s in steps] == [0, 1, 2, 3]
     pushed = steps[1]
-    assert 2.9 + 0.1 <= pushed.stamp_s < 3.3, "the push must end shortly before step 1 starts"
+    assert 3.3 + 0.1 <= pushed.stamp_s < 3.7, "the push must end shortly before step 1 starts"
     plan1 = plans[1]
     deviation = pushed.measured_x[0:6] - plan1.state(0)[0:6]
     assert deviation[1] > 0.003, f"the push did not show in the measured state: {deviation}"
