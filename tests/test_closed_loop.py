@@ -63,7 +63,7 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     from lgrhp_bags.reader import bag_info
     from lgrhp_core.cycle import EXECUTING, STANDING
 
-    proc = _run(tmp_path, "--cycles", "3")
+    proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "3")  # LG-RHP: on time on a busy machine too
     try:
         out, _ = proc.communicate(timeout=600)
     finally:
