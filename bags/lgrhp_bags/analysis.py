@@ -51,13 +51,14 @@ def step_starts(bag: str | Path, topic: str = "/lgrhp/step_start") -> list:
             for m in BagReader(Path(bag)).messages(topics=[topic])]
 
 
-def loop_summary(bag: str | Path) -> dict:
+def loop_summary(bag: str | Path, reports: list | None = None) -> dict:
     """The closed loop's outcome per planned cycle: ``cycles`` [{cycle, status, deadline_s,
     ready_time_s, executed}], and the counts: ``planned``, ``on_time`` (ONLINE), ``timeouts``,
-    ``failed``, ``executed`` steps, ``fallbacks`` [(t, cycle, reason)]."""
+    ``failed``, ``executed`` steps, ``fallbacks`` [(t, cycle, reason)]. ``reports``: the bag's
+    cycle reports if already read."""
     from lgrhp_core.cycle import EXECUTING, FALLBACK, FAILED, ONLINE, TIMEOUT
 
-    reports = cycle_reports(bag)
+    reports = cycle_reports(bag) if reports is None else reports
     steps = step_starts(bag)
     executed_at = {}
     for s in steps:
@@ -197,7 +198,7 @@ def bag_report(bag: str | Path, out_dir: str | Path) -> str:
     lines += [f"| {r.cycle} | {names.get(r.status, r.status)} | {r.time_budget_s:.3f} | {r.oracle_time_s:.4f} | "
               f"{r.solve_time_s:.3f} | {r.total_time_s:.3f} | {100 * r.total_time_s / max(r.time_budget_s, 1e-9):.1f}% | "
               f"{r.iterations} |" for r in reports]
-    loop = loop_summary(bag)
+    loop = loop_summary(bag, reports)
     if any(row["deadline_s"] for row in loop["cycles"]):
         lines += ["", "## Closed loop", "", format_loop(loop), "",
                   "| cycle | status | deadline [s] | plan ready [s] | executed |", "| --- | --- | --- | --- | --- |"]

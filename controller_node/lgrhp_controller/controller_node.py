@@ -42,6 +42,7 @@ from lgrhp_core import ros_conversions as conv
 from lgrhp_core.cycle import STEP_MODE_NAMES, StepStart
 from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
 from lgrhp_core.terrain import TerrainError
+from lgrhp_controller.reference import standing_reference
 from lgrhp_controller.tracking import PlanSchedule
 from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
 from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, RobotState, StepStart as StepStartMsg
@@ -249,8 +250,6 @@ class Controller(Node):
     def _reference(self, t: float, soles: dict, com: np.ndarray):
         """The schedule's reference at t; announces the step boundaries it passed."""
         if self.schedule is None:
-            from lgrhp_controller.reference import standing_reference
-
             return standing_reference(com, soles, self.wbc.weight_n)  # stand only
         ref = self.schedule.reference(t, soles, com)
         if self.schedule.events:

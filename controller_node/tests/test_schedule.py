@@ -41,6 +41,15 @@ def _schedule(terrain, robot, synchronized, **kw):
                         standing_budget_s=BUDGET_S, fallback_stand_s=0.5, max_attempts=2, **kw)
 
 
+def _started(terrain, robot, synchronized, **kw):
+    """A schedule past its first tick (the STANDING step start for cycle 0 taken)."""
+    soles, com, _ = robot
+    sched = _schedule(terrain, robot, synchronized, **kw)
+    sched.reference(0.0, soles, com)
+    _take(sched)
+    return sched
+
+
 def _take(sched):
     events, sched.events[:] = list(sched.events), []
     return events
@@ -87,9 +96,7 @@ def test_plans_for_another_step_are_refused(episode, robot):
 def test_synchronized_waits_for_the_verdict_then_falls_back_on_a_late_plan(episode, robot):
     terrain, plans = episode
     soles, com, _ = robot
-    sched = _schedule(terrain, robot, synchronized=True)
-    sched.reference(0.0, soles, com)
-    _take(sched)
+    sched = _started(terrain, robot, synchronized=True)
     assert sched.reference(BUDGET_S, soles, com) is None and sched.waiting  # no verdict yet: the simulator waits
     # the compute time, charged as simulated time, made the plan ready after its start
     assert sched.offer_plan(plans[0], 0, BUDGET_S, BUDGET_S + 0.2, now_s=BUDGET_S) == ""
@@ -115,9 +122,7 @@ def test_synchronized_waits_for_the_verdict_then_falls_back_on_a_late_plan(episo
 def test_realtime_never_waits(episode, robot):
     terrain, plans = episode
     soles, com, _ = robot
-    sched = _schedule(terrain, robot, synchronized=False)
-    sched.reference(0.0, soles, com)
-    _take(sched)
+    sched = _started(terrain, robot, synchronized=False)
     sched.offer_report(0, TIMEOUT, BUDGET_S, "stopped at the deadline")
     assert sched.reference(BUDGET_S + 0.001, soles, com).cycle == -1
     (ev,) = _take(sched)

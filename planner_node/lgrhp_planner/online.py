@@ -35,6 +35,8 @@ the CoM as predicted by the executing plan (EXECUTING) or measured (STANDING).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
@@ -83,13 +85,20 @@ def predicted_state(plan: Plan, measured_x: np.ndarray, limits=None) -> tuple[np
     return x, scale
 
 
+@functools.lru_cache(maxsize=1)
+def _polytope():
+    """The CoM polytope, read once per process (every closed-loop cycle uses it)."""
+    from lgrhp_planner.kinematics import load_polytope
+
+    return load_polytope()
+
+
 def polytope_halfspaces(foot: int, foot_pos_w: np.ndarray, surface) -> tuple[np.ndarray, np.ndarray]:
     """The TO's CoM polytope of a foot (lgrhp_planner.to.constraints.com_kinematics) as world
     half-spaces A c <= b (A (m, 3), b (m,)), ``POLYTOPE_MARGIN_M`` inside (rows are unit normals)."""
     from lgrhp_core.frames import ContactFrame
-    from lgrhp_planner.kinematics import load_polytope
 
-    poly = load_polytope()
+    poly = _polytope()
     rot = ContactFrame.on_surface(surface, surface.centre_w).rotation_w
     mirror = np.diag([1.0, 1.0 if foot == LEFT else -1.0, 1.0])
     a = poly.A @ mirror @ rot.T

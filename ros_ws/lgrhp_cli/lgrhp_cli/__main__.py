@@ -48,7 +48,7 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
 
 def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code: int) -> list[str]:
     """Why the run failed (empty: it succeeded): a node failed, the robot fell, the episode
-    did not walk (or, with --no-sim, plan) every step."""
+    did not walk (or, with --no-sim, plan) every step (not asked of a run that --duration stopped)."""
     from lgrhp_bags.analysis import cycle_reports, tracking_summary
     from lgrhp_bags.reader import BagError
     from lgrhp_core.cycle import FAILED
@@ -64,13 +64,13 @@ def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code:
             failed = [r for r in reports if r.status == FAILED]
             if failed:
                 problems.append(f"the episode failed: cycle {failed[0].cycle}: {failed[0].message}")
-            elif len(reports) < cycles:
+            elif len(reports) < cycles and getattr(args, "duration", None) is None:
                 problems.append(f"the episode planned {len(reports)} of {cycles} cycles")
             return problems
         summary = tracking_summary(bag)
         if summary["fell"]:
             problems.append("the robot fell")
-        if summary["steps_walked"] < cycles:
+        if summary["steps_walked"] < cycles and getattr(args, "duration", None) is None:
             problems.append(f"the episode failed: walked {summary['steps_walked']} of {cycles} steps")
     except BagError as exc:
         problems.append(f"the bag cannot be read: {exc}")
@@ -113,8 +113,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         except BagError as exc:
             print(f"lgrhp run: the bag cannot be read: {exc}", file=sys.stderr)
     problems = run_verdict(args, bag, cycles, result.returncode)
-    if args.duration is not None and result.returncode == 0:
-        problems = [p for p in problems if "walked" not in p and "planned" not in p]  # stopped by --duration on purpose
     print(f"\nrun {'succeeded' if not problems else 'FAILED: ' + '; '.join(problems)}; bag: {bag}")
     return 0 if not problems else (result.returncode or 1)
 
