@@ -36,7 +36,7 @@ step "building lgrhp_msgs"
 "$root/ros_ws/build_msgs.sh" "$venv"
 step "installing the project's packages"
 packages=()
-for p in lgrhp_core bags sim_node planner_node oracle_node controller_node ros_ws/lgrhp_cli; do
+for p in lgrhp_core lgrhp_ros bags sim_node planner_node oracle_node controller_node offline ros_ws/lgrhp_cli; do
   [ -f "$root/$p/pyproject.toml" ] && packages+=(-e "$root/$p")
 done
 mkdir -p "$root/build"

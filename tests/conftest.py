@@ -5,9 +5,9 @@ from __future__ import annotations
 import os
 
 import pytest
-
-from lgrhp_core.rosenv import DomainIdLease, ros_environment
 from ros_helpers import Processes
+
+from lgrhp_ros.env import DomainIdLease, ros_environment
 
 
 @pytest.fixture

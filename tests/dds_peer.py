@@ -7,6 +7,7 @@ import sys
 import time
 
 import rclpy
+
 from lgrhp_msgs.msg import CycleReport
 
 

@@ -5,14 +5,16 @@ import sys
 import time
 
 from ros_helpers import REPO
+
 from lgrhp_bags.writer import BagWriter
 
 PEER = str(REPO / "tests" / "dds_peer.py")
 
 
 def _make_bag(path):
-    from lgrhp_msgs.msg import CycleReport, CycleStart
     from rclpy.serialization import serialize_message
+
+    from lgrhp_msgs.msg import CycleReport, CycleStart
 
     w = BagWriter(path)
     w.add_topic("/test/reports", "lgrhp_msgs/msg/CycleReport")
@@ -36,7 +38,7 @@ def test_bag_play_with_rate_and_filter(processes, ros_env, tmp_path):
     assert play.wait(timeout=60) == 0, play.log_path.read_text()
     elapsed = time.monotonic() - t0
     assert echo.wait(timeout=30) == 0, echo.log_path.read_text()
-    lines = [l for l in echo.log_path.read_text().splitlines() if l[:1].isdigit()]
+    lines = [line for line in echo.log_path.read_text().splitlines() if line[:1].isdigit()]
     assert lines == [f"{i} 1 cycle {i}" for i in range(10)]
     assert "played 10 messages" in play.log_path.read_text()  # the other topic was filtered out
     # 9 intervals of 0.2 s at rate 2 take 0.9 s, after the start delay

@@ -7,9 +7,8 @@ import subprocess
 import sys
 import time
 
-
-from ros_helpers import venv_script, wait_for
 from msg_fill import Filler, to_plain
+from ros_helpers import venv_script, wait_for
 
 CUSTOM_TYPES = ["ContactSurface", "Terrain", "CentroidalState", "CycleStart", "LocalObjective",
                 "CentroidalPlan", "CycleReport", "JointCommand", "TrackingError"]
@@ -34,11 +33,12 @@ def publish_when_recorded(node, publishers, messages, timeout_s=20.0):
 
 
 def test_all_custom_types_round_trip_with_mcap_and_rosbags(processes, rcl_node, tmp_path):
-    import lgrhp_msgs.msg as m
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
+
+    import lgrhp_msgs.msg as m
 
     rec = start_recorder(processes, tmp_path / "bags", "all_types")
     filler = Filler()
@@ -76,9 +76,8 @@ def test_all_custom_types_round_trip_with_mcap_and_rosbags(processes, rcl_node, 
 
 
 def test_sigkill_keeps_complete_chunks(processes, rcl_node, tmp_path):
-    from lgrhp_msgs.msg import CycleReport
-
     from lgrhp_bags.reader import BagReader, bag_info
+    from lgrhp_msgs.msg import CycleReport
 
     rec = start_recorder(processes, tmp_path / "bags", "killed", flush_period_s=0.2, chunk_size_bytes=4096)
     pub = rcl_node.create_publisher(CycleReport, "/test/report", 100)

@@ -22,8 +22,8 @@ def _base_heights(bag) -> tuple[np.ndarray, np.ndarray]:
     from rclpy.serialization import deserialize_message
 
     from lgrhp_bags.reader import BagReader
-    from lgrhp_core.ros_conversions import stamp_to_s
     from lgrhp_msgs.msg import RobotState
+    from lgrhp_ros.conversions import stamp_to_s
 
     msgs = [deserialize_message(m.data, RobotState) for m in BagReader(bag).messages(topics=["/lgrhp/robot_state"])]
     t = np.array([stamp_to_s(m.header.stamp) for m in msgs])
@@ -37,7 +37,8 @@ def test_talos_stands_five_seconds_synchronized(processes, ros_env, tmp_path):
     generate_terrain("flat", 0).save(terrain)
     nodes = {
         "recorder": f"{venv_script('lgrhp-recorder')} --ros-args -p output_dir:={tmp_path / 'bags'} -p bag_name:=stand",
-        "sim": f"{venv_script('lgrhp-sim')} --ros-args -p terrain_file:={terrain} -p mode:=synchronized -p duration_s:=5.0 -p wait_for_recorder_s:=20.0",
+        "sim": (f"{venv_script('lgrhp-sim')} --ros-args -p terrain_file:={terrain} -p mode:=synchronized -p duration_s:=5.0 "
+                "-p wait_for_recorder_s:=20.0"),
         "controller": f"{venv_script('lgrhp-controller')} --ros-args -p mode:=synchronized",
     }
     proc = processes.start("launcher", [LAUNCHER, "--run-dir", str(tmp_path / "run"), "--domain-id", ros_env["ROS_DOMAIN_ID"],
@@ -59,9 +60,9 @@ def _run(tmp_path, *extra: str, **popen) -> subprocess.Popen:
 
 
 def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
-    from lgrhp_bags.analysis import bag_report, loop_summary, step_starts, tracking_summary
     from lgrhp_bags.reader import bag_info
     from lgrhp_core.cycle import EXECUTING, STANDING
+    from lgrhp_offline.analysis import bag_report, loop_summary, step_starts, tracking_summary
 
     proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "3")  # LG-RHP: on time on a busy machine too
     try:
@@ -113,11 +114,11 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     start (cycle 2) starts off plan 1's end by the deviation measured then, and Talos walks on."""
     from rclpy.serialization import deserialize_message
 
-    from lgrhp_bags.analysis import step_starts, tracking_summary
     from lgrhp_bags.reader import BagReader
     from lgrhp_core.cycle import EXECUTING
-    from lgrhp_core.ros_conversions import cycle_start_from_msg, plan_from_msg
     from lgrhp_msgs.msg import CentroidalPlan, CycleStart
+    from lgrhp_offline.analysis import step_starts, tracking_summary
+    from lgrhp_ros.conversions import cycle_start_from_msg, plan_from_msg
 
     # LG-RHP: its cycles take a tenth of their budget, so the steps start on time even on a busy machine
     proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "4", "--push-at", "3.3", "--push-force", "0", "100", "0")
@@ -151,9 +152,9 @@ def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_pat
     1-step-PH baseline needs: every attempt is stopped at its deadline, the robot stands (a late
     plan is never executed), the cycle is planned again from the standing state, and after the
     third attempt the episode has failed and the run's verdict says so."""
-    from lgrhp_bags.analysis import loop_summary, step_starts, tracking_summary
     from lgrhp_cli.__main__ import run_verdict
     from lgrhp_core.cycle import EXECUTING, FALLBACK, STANDING
+    from lgrhp_offline.analysis import loop_summary, step_starts, tracking_summary
 
     sim_time = "-p use_sim_time:=true"
     nodes = {

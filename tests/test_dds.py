@@ -13,7 +13,7 @@ def test_custom_message_between_processes(processes, ros_env):
     pub = processes.start("publish", [sys.executable, PEER, "publish", "/test/reports", "5"])
     assert echo.wait(timeout=60) == 0, echo.log_path.read_text()
     assert pub.wait(timeout=30) == 0, pub.log_path.read_text()
-    lines = [l for l in echo.log_path.read_text().splitlines() if l and l[0].isdigit()]
+    lines = [line for line in echo.log_path.read_text().splitlines() if line and line[0].isdigit()]
     assert lines[:5] == [f"{i} 1 cycle {i}" for i in range(5)]
 
 
@@ -27,4 +27,4 @@ def test_other_domain_does_not_receive(processes, ros_env):
     except subprocess.TimeoutExpired:
         pass
     processes.stop(echo)
-    assert not [l for l in echo.log_path.read_text().splitlines() if l[:1].isdigit()]
+    assert not [line for line in echo.log_path.read_text().splitlines() if line[:1].isdigit()]

@@ -19,7 +19,6 @@ def _pids_with_marker(marker: str) -> list[int]:
         if not entry.name.isdigit():
             continue
         try:
-            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
             env = (entry / "environ").read_bytes()
         except OSError:
             continue

@@ -11,7 +11,7 @@ def test_lean_executor_runs_timers_subscriptions_and_new_timers(rcl_node):
     from rclpy.parameter import Parameter
     from std_msgs.msg import Float64
 
-    from lgrhp_core.lean_executor import LeanExecutor
+    from lgrhp_ros.executor import LeanExecutor
 
     # as the sim and controller nodes: no parameter or type-description services
     node = rclpy.create_node("lgrhp_lean_test", start_parameter_services=False, parameter_overrides=[
@@ -38,7 +38,7 @@ def test_lean_executor_runs_timers_subscriptions_and_new_timers(rcl_node):
 
 
 def test_lean_executor_refuses_a_node_with_services(rcl_node):
-    from lgrhp_core.lean_executor import LeanExecutor
+    from lgrhp_ros.executor import LeanExecutor
 
     # rcl_node has rclpy's parameter services, which the lean executor would never answer
     with pytest.raises(ValueError, match="services"):

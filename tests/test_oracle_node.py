@@ -4,7 +4,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
 from ros_helpers import venv_script
 
 
@@ -21,8 +20,7 @@ def _spin_until(node, predicate, timeout_s):
 
 def _checkpoint(path):
     """A valid checkpoint of an untrained network: the node's I/O does not depend on training."""
-    from lgrhp_oracle.datagen import NEXT_SURFACES
-    from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OUTPUT_SIZE, input_size
+    from lgrhp_oracle.features import FEATURE_SPEC_VERSION, NEXT_SURFACES, OUTPUT_SIZE, input_size
     from lgrhp_oracle.model import Oracle, make_network
 
     n = input_size(NEXT_SURFACES)
@@ -33,10 +31,11 @@ def _checkpoint(path):
 def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from lgrhp_core.ros_conversions import cycle_start_to_msg, terrain_to_msg, xyz
     from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_msgs.msg import CycleStart, LocalObjective, Terrain as TerrainMsg
+    from lgrhp_msgs.msg import CycleStart, LocalObjective
+    from lgrhp_msgs.msg import Terrain as TerrainMsg
     from lgrhp_planner.rhp import initial_start
+    from lgrhp_ros.conversions import cycle_start_to_msg, terrain_to_msg, xyz
 
     _checkpoint(tmp_path / "oracle.pt")
     oracle = processes.start("oracle", [venv_script("lgrhp-oracle"), "--ros-args", "-p", f"checkpoint:={tmp_path / 'oracle.pt'}"])

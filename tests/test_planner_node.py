@@ -6,7 +6,6 @@ import time
 
 import numpy as np
 import pytest
-
 from ros_helpers import venv_script
 
 
@@ -30,13 +29,14 @@ def _latched(node, msg_type, topic):
 
 def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl_node):
     from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT
-    from lgrhp_core.ros_conversions import plan_from_msg, terrain_to_msg
     from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, Terrain as TerrainMsg
+    from lgrhp_msgs.msg import CentroidalPlan, CycleReport
+    from lgrhp_msgs.msg import Terrain as TerrainMsg
     from lgrhp_planner.checker import check_plan, violations
+    from lgrhp_ros.conversions import plan_from_msg, terrain_to_msg
 
-    planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline", "-p", "loop:=open",
-                                          "-p", "prediction_steps:=1", "-p", "max_cycles:=2"])
+    planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline",
+                                          "-p", "loop:=open", "-p", "prediction_steps:=1", "-p", "max_cycles:=2"])
     plans, reports = [], []
     rcl_node.create_subscription(CentroidalPlan, "/lgrhp/plan", plans.append, 10)
     rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
@@ -64,9 +64,10 @@ def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl_n
 
 def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
     from lgrhp_core.cycle import FAILED
-    from lgrhp_core.ros_conversions import terrain_to_msg
     from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_msgs.msg import CycleReport, CycleStart, LocalObjective, Terrain as TerrainMsg
+    from lgrhp_msgs.msg import CycleReport, CycleStart, LocalObjective
+    from lgrhp_msgs.msg import Terrain as TerrainMsg
+    from lgrhp_ros.conversions import terrain_to_msg
 
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=lgrhp", "-p", "loop:=open"])
     starts, reports = [], []
@@ -91,11 +92,13 @@ def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
 
 def test_closed_loop_planner_plans_step_starts_and_rejects_bad_ones(processes, rcl_node):
     from lgrhp_core.cycle import FAILED, STANDING, StepStart
-    from lgrhp_core.ros_conversions import plan_from_msg, step_start_to_msg, stamp_to_s, terrain_to_msg
     from lgrhp_core.stance import initial_start
     from lgrhp_core.talos import load_talos
     from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, StepStart as StepStartMsg, Terrain as TerrainMsg
+    from lgrhp_msgs.msg import CentroidalPlan, CycleReport
+    from lgrhp_msgs.msg import StepStart as StepStartMsg
+    from lgrhp_msgs.msg import Terrain as TerrainMsg
+    from lgrhp_ros.conversions import plan_from_msg, stamp_to_s, step_start_to_msg, terrain_to_msg
 
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline",
                                           "-p", "sim_mode:=synchronized"])

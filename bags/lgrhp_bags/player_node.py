@@ -1,8 +1,9 @@
 """Replaying a bag like ``ros2 bag play``: the original timing scaled by a rate factor,
 optionally only some topics. Topics recorded as latched are republished latched.
 
-As a node: parameters ``bag`` (path), ``rate`` (1.0), ``topics`` (list, empty = all),
-``start_delay_s`` (1.0, lets subscribers discover the publishers first).
+As a node (``lgrhp-bag-player``; defaults: the configuration's ``nodes.bag_player``): parameters
+``bag`` (path), ``rate``, ``topics`` (list, empty = all), ``start_delay_s`` (lets subscribers
+discover the publishers first). It plays the bag once and exits (2 for a bag it cannot read).
 """
 from __future__ import annotations
 
@@ -10,8 +11,13 @@ import sys
 import time
 from pathlib import Path
 
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
 from lgrhp_bags.msgdefs import UnknownMessageTypeError, message_class
-from lgrhp_bags.reader import BagReader
+from lgrhp_bags.reader import BagError, BagReader
+from lgrhp_ros.runtime import declare_parameters, run_node
 
 
 def _is_latched(qos_yaml: str) -> bool:
@@ -22,9 +28,6 @@ def _is_latched(qos_yaml: str) -> bool:
 def play(node, bag: Path, rate: float = 1.0, topics: list[str] | None = None,
          start_delay_s: float = 1.0, log=print) -> int:
     """Republish ``bag`` through ``node``; returns the number of messages published."""
-    import rclpy
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
     if rate <= 0:
         raise ValueError(f"rate must be > 0, got {rate}")
     reader = BagReader(bag)
@@ -64,39 +67,23 @@ def play(node, bag: Path, rate: float = 1.0, topics: list[str] | None = None,
     return sent
 
 
-def make_player():
-    from rclpy.node import Node
+class Player(Node):
+    def __init__(self) -> None:
+        super().__init__("bag_player")
+        p = declare_parameters(self)
+        self.bag, self.rate, self.start_delay_s = Path(p["bag"]), float(p["rate"]), float(p["start_delay_s"])
+        self.topics = [t for t in p["topics"] if t]
 
-    class Player(Node):
-        def __init__(self) -> None:
-            super().__init__("bag_player")
-            self.bag = Path(self.declare_parameter("bag", "").value)
-            self.rate = float(self.declare_parameter("rate", 1.0).value)
-            self.topics = list(self.declare_parameter("topics", [""]).value)
-            self.start_delay_s = float(self.declare_parameter("start_delay_s", 1.0).value)
+    def step(self) -> bool:
+        """Play the bag (spinning the node meanwhile); False: done, the node exits."""
+        try:
+            sent = play(self, self.bag, self.rate, self.topics, self.start_delay_s, log=self.get_logger().info)
+        except BagError as exc:
+            self.get_logger().error(str(exc))
+            raise SystemExit(2) from None
+        self.get_logger().info(f"played {sent} messages from {self.bag}")
+        return False
 
-    return Player()
 
-
-def main() -> None:
-    import rclpy
-
-    from lgrhp_bags.reader import BagError
-
-    rclpy.init(args=sys.argv)
-    node = make_player()
-    code = 0
-    try:
-        sent = play(node, node.bag, node.rate, [t for t in node.topics if t], node.start_delay_s,
-                    log=node.get_logger().info)
-        node.get_logger().info(f"played {sent} messages from {node.bag}")
-    except BagError as exc:
-        node.get_logger().error(str(exc))
-        code = 2
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    sys.exit(code)
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run_node(Player, args))

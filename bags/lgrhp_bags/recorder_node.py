@@ -6,8 +6,8 @@ a topic whose publishers are all transient-local (latched) is subscribed transie
 one with a best-effort publisher best-effort. A topic whose type cannot be resolved is
 logged once and skipped; the recorder keeps running.
 
-Parameters: ``output_dir`` (default ``bags``), ``bag_name`` (default ``run_<UTC time>``),
-``discovery_period_s`` (0.5), ``flush_period_s`` (1.0), ``chunk_size_bytes`` (262144).
+Parameters (defaults: the configuration's ``nodes.recorder``): ``output_dir``, ``bag_name``
+('' = ``run_<UTC time>``), ``discovery_period_s``, ``flush_period_s``, ``chunk_size_bytes``.
 """
 from __future__ import annotations
 
@@ -15,8 +15,14 @@ import sys
 import time
 from pathlib import Path
 
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
 from lgrhp_bags.msgdefs import UnknownMessageTypeError, full_definition, message_class
 from lgrhp_bags.writer import BagWriter
+from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node
 
 
 def qos_yaml(profile) -> str:
@@ -32,76 +38,60 @@ def qos_yaml(profile) -> str:
     )
 
 
-def make_recorder():
-    from rclpy.event_handler import SubscriptionEventCallbacks
-    from rclpy.node import Node
-    from rclpy.parameter import Parameter
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+class Recorder(Node):
+    def __init__(self) -> None:
+        # no parameter services, so that the lean executor can spin it (1500 messages/s at 500 Hz)
+        super().__init__(RECORDER_NODE, start_parameter_services=False, parameter_overrides=[
+            Parameter("start_type_description_service", value=False)])
+        p = declare_parameters(self)
+        name = p["bag_name"] or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
+        period, flush = float(p["discovery_period_s"]), float(p["flush_period_s"])
+        self.writer = BagWriter(Path(p["output_dir"]) / name, chunk_size_bytes=int(p["chunk_size_bytes"]))
+        self._subs = {}
+        self._rejected: set[str] = set()
+        self.get_logger().info(f"recording into {self.writer.folder}")
+        self.discover()
+        self.create_timer(period, self.discover)
+        self.create_timer(flush, self.writer.flush)
 
-    from lgrhp_core.ros_runtime import RECORDER_NODE
+    def _qos_for(self, topic: str):
+        pubs = self.get_publishers_info_by_topic(topic)
+        if not pubs:
+            return None
+        latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+        best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=1000,
+            reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
-    class Recorder(Node):
-        def __init__(self) -> None:
-            # no parameter services, so that the lean executor can spin it (1500 messages/s at 500 Hz)
-            super().__init__(RECORDER_NODE, start_parameter_services=False, parameter_overrides=[
-                Parameter("start_type_description_service", value=False)])
-            out = Path(self.declare_parameter("output_dir", "bags").value)
-            name = self.declare_parameter("bag_name", "").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
-            period = float(self.declare_parameter("discovery_period_s", 0.5).value)
-            flush = float(self.declare_parameter("flush_period_s", 1.0).value)
-            chunk = int(self.declare_parameter("chunk_size_bytes", 256 * 1024).value)
-            self.writer = BagWriter(out / name, chunk_size_bytes=chunk)
-            self._subs = {}
-            self._rejected: set[str] = set()
-            self._qos_types = (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-            self.get_logger().info(f"recording into {self.writer.folder}")
-            self.discover()
-            self.create_timer(period, self.discover)
-            self.create_timer(flush, self.writer.flush)
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._rejected:
+                continue
+            type_name = types[0]
+            try:
+                cls = message_class(type_name)
+                definition = full_definition(type_name)
+            except UnknownMessageTypeError as exc:
+                self.get_logger().error(f"not recording topic {topic}: {exc}")
+                self._rejected.add(topic)
+                continue
+            qos = self._qos_for(topic)
+            if qos is None:
+                continue  # only subscribers so far: wait for a publisher to learn its QoS
+            self.writer.add_topic(topic, type_name, qos_yaml(qos), definition)
+            # without QoS event handlers: the QoS is the publishers' own, and each handler is
+            # one more waitable per wake-up at ~1700 messages/s
+            self._subs[topic] = self.create_subscription(
+                cls, topic, lambda data, t=topic: self.writer.write(t, data), qos, raw=True,
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+            self.get_logger().info(f"recording {topic} [{type_name}]")
 
-        def _qos_for(self, topic: str):
-            durability_t, history_t, profile_t, reliability_t = self._qos_types
-            pubs = self.get_publishers_info_by_topic(topic)
-            if not pubs:
-                return None
-            latched = all(p.qos_profile.durability == durability_t.TRANSIENT_LOCAL for p in pubs)
-            best_effort = any(p.qos_profile.reliability == reliability_t.BEST_EFFORT for p in pubs)
-            return profile_t(
-                history=history_t.KEEP_LAST, depth=1000,
-                reliability=reliability_t.BEST_EFFORT if best_effort else reliability_t.RELIABLE,
-                durability=durability_t.TRANSIENT_LOCAL if latched else durability_t.VOLATILE)
-
-        def discover(self) -> None:
-            for topic, types in self.get_topic_names_and_types():
-                if topic in self._subs or topic in self._rejected:
-                    continue
-                type_name = types[0]
-                try:
-                    cls = message_class(type_name)
-                    definition = full_definition(type_name)
-                except UnknownMessageTypeError as exc:
-                    self.get_logger().error(f"not recording topic {topic}: {exc}")
-                    self._rejected.add(topic)
-                    continue
-                qos = self._qos_for(topic)
-                if qos is None:
-                    continue  # only subscribers so far: wait for a publisher to learn its QoS
-                self.writer.add_topic(topic, type_name, qos_yaml(qos), definition)
-                # without QoS event handlers: the QoS is the publishers' own, and each handler is
-                # one more waitable per wake-up at ~1700 messages/s
-                self._subs[topic] = self.create_subscription(
-                    cls, topic, lambda data, t=topic: self.writer.write(t, data), qos, raw=True,
-                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-                self.get_logger().info(f"recording {topic} [{type_name}]")
-
-        def close(self) -> None:
-            folder = self.writer.close()
-            print(f"bag written: {folder}", file=sys.stderr, flush=True)
-
-    return Recorder()
+    def close(self) -> None:
+        folder = self.writer.close()
+        print(f"bag written: {folder}", file=sys.stderr, flush=True)
 
 
-def main() -> None:
-    from lgrhp_core.ros_runtime import run_node
-
-    sys.exit(run_node(make_recorder, lean=True))
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run_node(Recorder, args, lean=True))

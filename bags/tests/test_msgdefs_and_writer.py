@@ -29,8 +29,9 @@ def test_unknown_type_is_a_clear_error():
 
 
 def test_writer_metadata_and_info(tmp_path):
-    from lgrhp_msgs.msg import CycleReport
     from rclpy.serialization import serialize_message
+
+    from lgrhp_msgs.msg import CycleReport
 
     w = BagWriter(tmp_path / "b")
     w.add_topic("/r", "lgrhp_msgs/msg/CycleReport")

@@ -36,25 +36,18 @@ import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from lgrhp_core import ros_conversions as conv
-from lgrhp_core.cycle import STEP_MODE_NAMES, StepStart
-from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
-from lgrhp_core.terrain import TerrainError
 from lgrhp_controller.reference import standing_reference
 from lgrhp_controller.tracking import PlanSchedule
 from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
-from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, RobotState, StepStart as StepStartMsg
-from lgrhp_msgs.msg import Terrain as TerrainMsg, TrackingError
-
-TOPIC_ROBOT_STATE = "/lgrhp/robot_state"
-TOPIC_PLAN = "/lgrhp/plan"
-TOPIC_REPORT = "/lgrhp/cycle_report"
-TOPIC_COMMAND = "/lgrhp/joint_command"
-TOPIC_TRACKING = "/lgrhp/tracking_error"
-TOPIC_TERRAIN = "/lgrhp/terrain"
-TOPIC_STEP_START = "/lgrhp/step_start"
+from lgrhp_core.cycle import STEP_MODE_NAMES, StepStart
+from lgrhp_core.terrain import TerrainError
+from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, RobotState, TrackingError
+from lgrhp_msgs.msg import StepStart as StepStartMsg
+from lgrhp_msgs.msg import Terrain as TerrainMsg
+from lgrhp_ros import conversions as conv
+from lgrhp_ros import topics
+from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
 
 
 class Controller(Node):
@@ -62,14 +55,13 @@ class Controller(Node):
         # no parameter services: the lean executor spins it (500 state messages per second)
         super().__init__("controller", start_parameter_services=False, parameter_overrides=[
             Parameter("start_type_description_service", value=False)])
-        self.mode = self.declare_parameter("mode", "synchronized").value
+        p = declare_parameters(self)
+        self.mode = p["mode"]
         if self.mode not in ("synchronized", "realtime"):
             self.get_logger().error(f"unknown mode {self.mode!r} (expected 'synchronized' or 'realtime')")
             raise SystemExit(2)
-        self.expected_cycles = int(self.declare_parameter("expected_cycles", 0).value)
-        self.final_stand_s = float(self.declare_parameter("final_stand_s", 1.0).value)
-        self.tracking_period_s = float(self.declare_parameter("tracking_error_period_s", 0.01).value)
-        self.wait_for_planner_s = float(self.declare_parameter("wait_for_planner_s", 120.0).value)
+        self.expected_cycles, self.final_stand_s = int(p["expected_cycles"]), float(p["final_stand_s"])
+        self.tracking_period_s, self.wait_for_planner_s = float(p["tracking_error_period_s"]), float(p["wait_for_planner_s"])
         self.wbc = WholeBodyController()
         cfg = self.wbc.cfg
         # the loop's timing: the config's values unless set as parameters
@@ -95,16 +87,15 @@ class Controller(Node):
         self.period_s = float(cfg["control_period_s"])
         self.period_ns = int(round(self.period_s * 1e9))
         self.last_tau = np.zeros(self.wbc.na)
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        qos = topics.stream_qos()
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
-        self.pub_cmd = self.create_publisher(JointCommand, TOPIC_COMMAND, qos, event_callbacks=quiet)
-        self.pub_track = self.create_publisher(TrackingError, TOPIC_TRACKING, qos, event_callbacks=quiet)
-        self.pub_step = self.create_publisher(StepStartMsg, TOPIC_STEP_START, qos, event_callbacks=quiet)
-        self.create_subscription(RobotState, TOPIC_ROBOT_STATE, self.on_state, qos)
-        self.create_subscription(CentroidalPlan, TOPIC_PLAN, self.on_plan, 10)
-        self.create_subscription(CycleReport, TOPIC_REPORT, self.on_report, 10)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(TerrainMsg, TOPIC_TERRAIN, self.on_terrain, latched)
+        self.pub_cmd = self.create_publisher(JointCommand, topics.JOINT_COMMAND, qos, event_callbacks=quiet)
+        self.pub_track = self.create_publisher(TrackingError, topics.TRACKING_ERROR, qos, event_callbacks=quiet)
+        self.pub_step = self.create_publisher(StepStartMsg, topics.STEP_START, qos, event_callbacks=quiet)
+        self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, qos)
+        self.create_subscription(CentroidalPlan, topics.PLAN, self.on_plan, topics.CYCLE_DEPTH)
+        self.create_subscription(CycleReport, topics.CYCLE_REPORT, self.on_report, topics.CYCLE_DEPTH)
+        self.create_subscription(TerrainMsg, topics.TERRAIN, self.on_terrain, topics.latched_qos())
         # wall-clock timer: a synchronized wait for a planner that never answers ends by its timeout
         self.create_timer(0.2, self._release_waiting)
         self.cmd = JointCommand()
@@ -168,11 +159,11 @@ class Controller(Node):
         """Walking starts when the terrain is there and a planner listens for the step starts."""
         if self.ready:
             return True
-        listens = bool(subscriber_names(self, TOPIC_STEP_START) - {RECORDER_NODE})
+        listens = bool(subscriber_names(self, topics.STEP_START) - {RECORDER_NODE})
         if self.schedule is not None and listens:
             self.ready = True
         elif time.monotonic() - self.started_wall > self.wait_for_planner_s:
-            self.get_logger().error(f"no terrain or no planner on {TOPIC_STEP_START} after {self.wait_for_planner_s:.0f} s")
+            self.get_logger().error(f"no terrain or no planner on {topics.STEP_START} after {self.wait_for_planner_s:.0f} s")
             raise SystemExit(1)
         return self.ready
 
@@ -259,7 +250,8 @@ class Controller(Node):
                                  {f: p for f, (p, _) in soles.items()}, {f: r for f, (_, r) in soles.items()},
                                  ev.surface_ids, ev.reason)
                 self.pub_step.publish(conv.step_start_to_msg(step))
-                line = (f"t = {t:.3f} s: {STEP_MODE_NAMES[ev.mode]}" + (f" cycle {ev.executed_cycle}" if ev.executed_cycle >= 0 else "")
+                line = (f"t = {t:.3f} s: {STEP_MODE_NAMES[ev.mode]}"
+                        + (f" cycle {ev.executed_cycle}" if ev.executed_cycle >= 0 else "")
                         + (f"; planning cycle {ev.plan_cycle} by {ev.deadline_s:.3f} s" if ev.plan_cycle >= 0 else "")
                         + (f": {ev.reason}" if ev.reason else ""))
                 if ev.reason:
@@ -319,7 +311,5 @@ class Controller(Node):
             raise SystemExit(0)
 
 
-def main() -> None:
-    from lgrhp_core.ros_runtime import run_node
-
-    sys.exit(run_node(Controller, lean=True))
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run_node(Controller, args, lean=True))

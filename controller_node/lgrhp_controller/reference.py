@@ -122,7 +122,8 @@ def footprint_path(p0: np.ndarray, p1: np.ndarray, half_size_m: tuple[float, flo
     straight xy path from p0 to p1: where the swinging foot must clear the ground."""
     hx, hy = half_size_m[0] + 0.02, half_size_m[1] + 0.02
     offsets = np.array([[dx, dy] for dx in (-hx, 0.0, hx) for dy in (-hy, 0.0, hy)])
-    centres = np.asarray(p0, float)[:2] + np.linspace(0, 1, samples)[:, None] * (np.asarray(p1, float)[:2] - np.asarray(p0, float)[:2])
+    centres = (np.asarray(p0, float)[:2]
+               + np.linspace(0, 1, samples)[:, None] * (np.asarray(p1, float)[:2] - np.asarray(p0, float)[:2]))
     return (centres[:, None, :] + offsets[None]).reshape(-1, 2)
 
 

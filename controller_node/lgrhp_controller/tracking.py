@@ -29,10 +29,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lgrhp_controller.reference import CentroidalReference, PlanReference, standing_reference
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.cycle import EXECUTING, FALLBACK, ONLINE, STANDING, STATUS_NAMES
 from lgrhp_core.plan import Plan
-from lgrhp_controller.reference import CentroidalReference, PlanReference, standing_reference
 
 #: two simulated times closer than this are the same instant (stamps are whole nanoseconds) [s]
 SAME_TIME_S = 1e-6

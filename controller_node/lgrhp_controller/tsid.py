@@ -24,10 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lgrhp_controller import constraints, tasks
+from lgrhp_controller.qp_terms import QpTerms
+from lgrhp_controller.reference import CentroidalReference
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
 from lgrhp_core.talos import load_talos
-from lgrhp_controller.reference import CentroidalReference
 
 
 @dataclass
@@ -102,13 +104,7 @@ class WholeBodyController:
         self._pin = pin
         self._qps: dict = {}
         self._lower = np.tril_indices(self.nv_qp, -1)
-        # bounds of one foot's 21 force rows: 4 pyramid facets and the unilateral force per
-        # corner, then the foot's total normal force (its upper bound is set per tick)
-        self._corner_lower = np.full(21, -1e20)
-        self._corner_lower[4:20:5] = float(self.cfg["min_normal_force_n"])
-        self._corner_upper = np.zeros(21)
-        self._corner_upper[4:20:5] = 1e20
-        self._eye4 = np.eye(4)
+        self.min_normal_force_n = float(self.cfg["min_normal_force_n"])
         # the legs move freely to place the CoM; the torso stays near the posture
         legs = np.array([name.startswith("leg_") for name in list(self.qp_model.names)[2:]])
         self.posture_weights = np.where(legs, self.w["posture_legs"], self.w["posture_upper_body"])
@@ -199,133 +195,69 @@ class WholeBodyController:
         """Torques for state (q (nq,), v (nv,)) in Pinocchio conventions tracking ``ref``
         (``state_updated``: :meth:`update_state` was just called with the same q, v).
 
-        The QP is assembled with block operations (no per-row Python loops): at 500 Hz the
-        assembly, not the solve, is what costs time in Python.
+        Composes the QP from its tasks (:mod:`.tasks`) and constraints (:mod:`.constraints`),
+        each assembled with block operations: at 500 Hz the assembly, not the solve, is what
+        costs time in Python.
         """
-        pin = self._pin
         if not state_updated:
             self._update(q, v)
         q_full = q
         q, v = self._qr, self._vr  # the QP model's
-        d, nv, na, w = self.data, self.nv_qp, self.nv_qp - 6, self.w
+        d, kp, w = self.data, self.kp, self.w
         stance = tuple(f for f in (LEFT, RIGHT) if ref.feet[f].in_contact)
-        nf = 12 * len(stance)
-        n = nv + nf
-        h = np.zeros((n, n))
-        g = np.zeros(n)
-
-        # task rows weight |jac dv - target|^2, stacked and added to (h, g) in one product
-        task_jacs, task_targets, task_weights = [], [], []
-
-        def cost(jac: np.ndarray, target: np.ndarray, weight: float) -> None:
-            task_jacs.append(jac)
-            task_targets.append(target)
-            task_weights.append(np.full(len(target), weight))
+        qp = QpTerms.empty(self.nv_qp, stance)
+        soles = {f: d.oMf[i] for f, i in self.sole_ids.items()}
 
         com, com_vel = d.com[0].copy(), d.vcom[0].copy()
         ang_mom = d.Ag[3:6] @ v
-        drift_h = d.dAg @ v
-        kp_c = self.kp["com_kp"]
-        com_acc_des = ref.com_acc_w + kp_c * (ref.com_pos_w - com) + 2 * np.sqrt(kp_c) * (ref.com_vel_w - com_vel)
-        ang_rate_des = ref.ang_mom_rate_w + self.kp["angular_momentum_kp"] * (ref.ang_mom_w - ang_mom)
-        cost(d.Ag[0:3], self.mass_kg * com_acc_des - drift_h[0:3], w["momentum_linear"] / self.mass_kg**2)
-        cost(d.Ag[3:6], ang_rate_des - drift_h[3:6], w["momentum_angular"])
-
-        # base orientation: upright, yaw between the feet's yaws
-        soles = {f: d.oMf[i] for f, i in self.sole_ids.items()}
-        heading = soles[LEFT].rotation[:2, 0] + soles[RIGHT].rotation[:2, 0]
-        rot_des = pin.rpy.rpyToMatrix(0.0, 0.0, float(np.arctan2(heading[1], heading[0])))
-        jb, driftb, velb = self._frame_terms(self.base_id)
-        err = pin.log3(rot_des @ d.oMf[self.base_id].rotation.T)  # world-frame rotation error
-        kp_b = self.kp["base_orientation_kp"]
-        cost(jb[3:6], kp_b * err - 2 * np.sqrt(kp_b) * velb[3:6] - driftb[3:6], w["base_orientation"])
-
-        # posture and regularisation: diagonal terms
-        kp_p = self.kp["posture_kp"]
-        q_err = pin.difference(self.qp_model, q, self.q_posture_qp)[6:]
-        diag = h.reshape(-1)[:: n + 1]  # a view of h's diagonal
-        diag[6:nv] += self.posture_weights
-        g[6:nv] -= self.posture_weights * (kp_p * q_err - 2 * np.sqrt(kp_p) * v[6:])
-        diag[:nv] += w["acceleration_regularisation"]
-
-        eq_a = np.zeros((6 + 6 * len(stance), n))
-        eq_b = np.zeros(6 + 6 * len(stance))
-        c_in = np.zeros((21 * len(stance) + na, n))
-        l_in = np.full(c_in.shape[0], -1e20)
-        u_in = np.zeros(c_in.shape[0])
-        jc_all = np.zeros((nf, nv))
-        sole_pos = {}
+        tasks.centroidal_momentum(qp, d.Ag, d.dAg @ v, self.mass_kg, com, com_vel, ang_mom, ref, kp, w)
+        tasks.base_orientation(qp, d.oMf[self.base_id].rotation, self._frame_terms(self.base_id),
+                               {f: s.rotation for f, s in soles.items()}, kp, w)
+        tasks.posture(qp, self._pin.difference(self.qp_model, q, self.q_posture_qp)[6:], v[6:], self.posture_weights, kp)
+        tasks.acceleration_regularisation(qp, w)
         for foot in (LEFT, RIGHT):
-            fr = ref.feet[foot]
-            jac, drift, vel = self._frame_terms(self.sole_ids[foot])
-            placement = soles[foot]
-            rot = placement.rotation
-            sole_pos[foot] = placement.translation.copy()
-            if not fr.in_contact:
-                kp_f = self.kp["swing_foot_kp"]
-                err6 = np.concatenate((fr.pos_w - placement.translation, pin.log3(fr.rot_w @ rot.T)))
-                acc_des = fr.acc_w + kp_f * err6 + 2 * np.sqrt(kp_f) * (fr.vel_w - vel)
-                cost(jac, acc_des - drift, w["swing_foot"])
+            foot_ref, placement = ref.feet[foot], soles[foot]
+            sole_terms = self._frame_terms(self.sole_ids[foot])
+            if not foot_ref.in_contact:
+                tasks.swing_foot(qp, foot_ref, placement, sole_terms, kp, w)
                 continue
             i = stance.index(foot)
-            eq_a[6 + 6 * i:12 + 6 * i, :nv] = jac
-            eq_b[6 + 6 * i:12 + 6 * i] = -drift - self.kp["contact_kp"] * vel
-            # corner point Jacobians: J_lin - [r]x J_ang with r = R c
-            r = self.corners_sole @ rot.T  # (4, 3)
-            skews = np.zeros((4, 3, 3))
-            skews[:, 0, 1], skews[:, 0, 2], skews[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
-            skews[:, 1, 0], skews[:, 2, 0], skews[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
-            jc_all[12 * i:12 * i + 12] = (jac[None, 0:3] - skews @ jac[3:6]).reshape(12, nv)
-            # per corner: 4 pyramid facets (<= 0) and the unilateral normal force (>= min)
-            normal, t1, t2 = rot[:, 2], rot[:, 0], rot[:, 1]
-            block = np.array([t1 - self.mu * normal, -t1 - self.mu * normal, t2 - self.mu * normal,
-                              -t2 - self.mu * normal, normal])
-            rows = slice(21 * i, 21 * i + 21)
-            cols = slice(nv + 12 * i, nv + 12 * i + 12)
-            # block diagonal, one 5 x 3 block per corner: kron(I_4, block)
-            c_in[21 * i:21 * i + 20, cols] = (self._eye4[:, None, :, None] * block[None, :, None, :]).reshape(20, 12)
-            c_in[21 * i + 20, cols] = np.concatenate((normal, normal, normal, normal))
-            l_in[rows], u_in[rows] = self._corner_lower, self._corner_upper
-            u_in[21 * i + 20] = max(fr.max_normal_force_n, 0.0)  # the total normal force: the force ramp
-            # forces toward the plan's
-            diag[nv + 12 * i:nv + 12 * i + 12] += w["force_reference"]
-            g[cols] -= w["force_reference"] * fr.corner_forces_w.reshape(12)
+            constraints.rigid_contact(qp, i, sole_terms, kp["contact_kp"])
+            constraints.corner_jacobians(qp, i, self.corners_sole, placement.rotation, sole_terms[0])
+            constraints.friction_cones(qp, i, placement.rotation, self.mu, self.min_normal_force_n,
+                                       foot_ref.max_normal_force_n)
+            tasks.force_reference(qp, i, foot_ref.corner_forces_w, w)
+        qp.add_tasks()
 
-        jac = np.concatenate(task_jacs)
-        weights = np.concatenate(task_weights)
-        h[:nv, :nv] += jac.T @ (weights[:, None] * jac)
-        g[:nv] -= jac.T @ (weights * np.concatenate(task_targets))
+        mass_matrix = d.M.copy()  # Pinocchio fills the upper triangle only
+        mass_matrix[self._lower] = mass_matrix.T[self._lower]
+        constraints.floating_base_dynamics(qp, mass_matrix, d.nle)
+        constraints.torque_limits(qp, mass_matrix, d.nle, self.tau_max_qp)
 
-        # dynamics M dv + h = S^T tau + Jc^T f: floating-base rows equal, joint rows give tau
-        m_full = d.M.copy()  # Pinocchio fills the upper triangle only
-        m_full[self._lower] = m_full.T[self._lower]
-        eq_a[:6, :nv] = m_full[:6]
-        eq_a[:6, nv:] = -jc_all[:, :6].T
-        eq_b[:6] = -d.nle[:6]
-        tau_rows = slice(21 * len(stance), None)
-        c_in[tau_rows, :nv] = m_full[6:]
-        c_in[tau_rows, nv:] = -jc_all[:, 6:].T
-        l_in[tau_rows] = -self.tau_max_qp - d.nle[6:]
-        u_in[tau_rows] = self.tau_max_qp - d.nle[6:]
-
-        x, status = self._solve(stance, h, g, eq_a, eq_b, c_in, l_in, u_in)
+        x, status = self._solve(stance, qp.h, qp.g, qp.eq_a, qp.eq_b, qp.c_in, qp.l_in, qp.u_in)
         if x is None:
             # No torques within the limits keep the stance feet flat with forces in their cones:
             # solve without the torque rows (the torques are clipped below) rather than give up.
-            contact_rows = slice(0, 21 * len(stance))
-            x, status = self._solve(stance + ("relaxed",), h, g, eq_a, eq_b, c_in[contact_rows], l_in[contact_rows],
-                                    u_in[contact_rows])
+            rows = qp.contact_rows()
+            x, status = self._solve(stance + ("relaxed",), qp.h, qp.g, qp.eq_a, qp.eq_b, qp.c_in[rows], qp.l_in[rows],
+                                    qp.u_in[rows])
             if x is None:
                 raise QpInfeasible(f"inverse-dynamics QP: {status} (also without torque limits)")
             status += "_WITHOUT_TORQUE_LIMITS"
-        dv, f = x[:nv], x[nv:]
-        tau = m_full[6:] @ dv + d.nle[6:] - jc_all[:, 6:].T @ f
-        forces = {foot: f[12 * i:12 * i + 12].reshape(4, 3) for i, foot in enumerate(stance)}
-        # the whole robot: the QP's joints, and the gravity torque on the locked ones
+        return self._output(qp, x, mass_matrix, q_full, com, ang_mom, soles, status)
+
+    def _output(self, qp: QpTerms, x: np.ndarray, mass_matrix: np.ndarray, q_full: np.ndarray, com: np.ndarray,
+                ang_mom: np.ndarray, soles: dict, status: str) -> ControlOutput:
+        """The whole robot's command from a QP solution: the QP's joints' torques, and the
+        gravity torque on the locked ones."""
+        nv = qp.nv
+        tau = constraints.joint_torques(qp, mass_matrix, self.data.nle, x)
+        forces = {foot: x[nv + 12 * i:nv + 12 * i + 12].reshape(4, 3) for i, foot in enumerate(qp.stance)}
         tau_full = self._pin.computeGeneralizedGravity(self.model, self.full_data, q_full)[6:]
         tau_full[self.active] = tau
         dv_full = np.zeros(self.nv)
-        dv_full[self.v_map] = dv
+        dv_full[self.v_map] = x[:nv]
+        sole_pos = {f: s.translation.copy() for f, s in soles.items()}
         return ControlOutput(np.clip(tau_full, -self.tau_max, self.tau_max), dv_full, forces, com, ang_mom, sole_pos, status)
 
     def joint_targets(self, q: np.ndarray, v: np.ndarray, dv: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

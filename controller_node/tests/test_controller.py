@@ -7,9 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lgrhp_core import LEFT, RIGHT
 from lgrhp_controller.reference import PlanReference, SwingTrajectory, foot_rotation_from_corners, standing_reference
 from lgrhp_controller.tsid import WholeBodyController
+from lgrhp_core import LEFT, RIGHT
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +148,8 @@ def test_qp_solution_satisfies_the_rigid_body_dynamics(wbc):
 
 
 def test_swing_clears_the_ground_under_its_path(flat_plan, wbc):
-    from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_controller.reference import footprint_path
+    from lgrhp_core.terrain_gen import generate_terrain
 
     terrain = generate_terrain("CS1", 3)
     soles = wbc.sole_poses(wbc.talos.q_reference)

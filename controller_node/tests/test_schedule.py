@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lgrhp_core.cycle import EXECUTING, FAILED, FALLBACK, STANDING, TIMEOUT
 from lgrhp_controller.tracking import PlanSchedule
+from lgrhp_core.cycle import EXECUTING, FAILED, FALLBACK, STANDING, TIMEOUT
 
 BUDGET_S = 1.3
 

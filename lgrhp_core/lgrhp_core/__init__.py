@@ -6,8 +6,8 @@
 - :mod:`lgrhp_core.terrain_gen`: seeded CS1 / CS2 / flat terrain generators.
 - :mod:`lgrhp_core.stance`: the start footholds (shared by planner and simulator).
 - :mod:`lgrhp_core.frames`: contact-foot frame transforms.
-- :mod:`lgrhp_core.rosenv`: loopback-only ROS 2 environment, domain ids.
-- :mod:`lgrhp_core.ros_conversions`: lgrhp_msgs <-> core types (imports ROS lazily).
+- :mod:`lgrhp_ros.env`: loopback-only ROS 2 environment, domain ids.
+- :mod:`lgrhp_ros.conversions`: lgrhp_msgs <-> core types (imports ROS lazily).
 """
 
 LEFT = 0

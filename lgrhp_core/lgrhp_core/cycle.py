@@ -39,6 +39,26 @@ class CycleStart:
     # the share of the measured deviation carried into x0 (lgrhp_planner.online; 1 offline)
     deviation_scale: float = 1.0
 
+    def to_dict(self) -> dict:
+        """The JSON form (the evaluation's ground-truth cache); the graph's times only when set."""
+        d = {"cycle": int(self.cycle), "swing_foot": int(self.swing_foot), "x0": [float(v) for v in self.x0],
+             "foot_pos_w": {str(k): [float(x) for x in v] for k, v in self.foot_pos_w.items()},
+             "foot_surface_ids": {str(k): int(v) for k, v in self.foot_surface_ids.items()},
+             "next_surface_ids": [int(s) for s in self.next_surface_ids], "time_budget_s": float(self.time_budget_s),
+             "goal_com_pos_w": [float(v) for v in self.goal_com_pos_w]}
+        if self.stamp_s or self.deadline_s or self.deviation_scale != 1.0:
+            d.update(stamp_s=float(self.stamp_s), deadline_s=float(self.deadline_s),
+                     deviation_scale=float(self.deviation_scale))
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "CycleStart":
+        return cls(int(d["cycle"]), int(d["swing_foot"]), np.array(d["x0"], dtype=float),
+                   {int(k): np.array(v, dtype=float) for k, v in d["foot_pos_w"].items()},
+                   {int(k): int(v) for k, v in d["foot_surface_ids"].items()}, [int(s) for s in d["next_surface_ids"]],
+                   float(d["time_budget_s"]), np.array(d["goal_com_pos_w"], dtype=float),
+                   float(d.get("stamp_s", 0.0)), float(d.get("deadline_s", 0.0)), float(d.get("deviation_scale", 1.0)))
+
 
 @dataclass
 class CycleReport:

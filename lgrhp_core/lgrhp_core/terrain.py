@@ -226,9 +226,11 @@ class Terrain:
             if not 0 <= sid < len(self.surfaces):
                 raise ContactSequenceError(f"sequence entry {k}: surface {sid} does not exist ({len(self.surfaces)} surfaces)")
             if k >= 1 and foot == self.sequence[k - 1][0]:
-                raise ContactSequenceError(f"sequence entry {k}: foot {FOOT_NAMES[foot]} steps twice in a row; feet must alternate")
+                raise ContactSequenceError(f"sequence entry {k}: foot {FOOT_NAMES[foot]} steps twice in a row; "
+                                           "feet must alternate")
         if not 0 <= self.episode_steps <= self.num_steps:
-            raise ContactSequenceError(f"episode_steps {self.episode_steps} is outside 0..{self.num_steps} (the steps of the sequence)")
+            raise ContactSequenceError(f"episode_steps {self.episode_steps} is outside 0..{self.num_steps} "
+                                       "(the steps of the sequence)")
 
     @property
     def num_steps(self) -> int:
@@ -282,7 +284,8 @@ class Terrain:
             raise TerrainFileError(f"{source}: 'format' is {d['format']!r}, expected {TERRAIN_FORMAT!r}")
         version = need(d, "format_version", "the top level")
         if version != TERRAIN_FORMAT_VERSION:
-            raise TerrainFileError(f"{source}: format_version {version} is not supported (this reader knows {TERRAIN_FORMAT_VERSION})")
+            raise TerrainFileError(f"{source}: format_version {version} is not supported "
+                                   f"(this reader knows {TERRAIN_FORMAT_VERSION})")
         surfaces = []
         for i, s in enumerate(need(d, "surfaces", "the top level")):
             sid = need(s, "id", f"surfaces[{i}]")

@@ -7,9 +7,18 @@ import numpy as np
 import pytest
 
 from lgrhp_core import LEFT, RIGHT
-from lgrhp_core.terrain import (ContactSequenceError, ContactSurface, DegenerateSurfaceError,
-                                NonConvexSurfaceError, NonFiniteVertexError, NonPlanarSurfaceError,
-                                Terrain, TerrainError, TerrainFileError, VertexOrderError)
+from lgrhp_core.terrain import (
+    ContactSequenceError,
+    ContactSurface,
+    DegenerateSurfaceError,
+    NonConvexSurfaceError,
+    NonFiniteVertexError,
+    NonPlanarSurfaceError,
+    Terrain,
+    TerrainError,
+    TerrainFileError,
+    VertexOrderError,
+)
 from lgrhp_core.terrain_gen import generate_terrain
 
 SQUARE = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)

@@ -24,6 +24,8 @@ from lgrhp_core.frames import ContactFrame
 from lgrhp_core.terrain import ContactSurface
 
 FEATURE_SPEC_VERSION = 1
+#: surfaces ahead the oracle sees: the landing surface plus 3 more (the PH of the ground-truth planner)
+NEXT_SURFACES = 4
 OUTPUT_SIZE = 14
 
 

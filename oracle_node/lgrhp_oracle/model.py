@@ -7,13 +7,15 @@ manifest it was trained from. Loading checks all of it and fails with a clear me
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OUTPUT_SIZE
+
+#: the committed oracles, one per terrain family (the oracle node's data)
+CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
 
 HIDDEN_LAYERS = 4
 HIDDEN_UNITS = 256
@@ -29,6 +31,26 @@ INPUT_CLIP_STD = 5.0
 
 class CheckpointError(RuntimeError):
     """A missing, corrupt or mismatched oracle checkpoint."""
+
+
+#: the families with an oracle of their own; a terrain of another family (flat, a custom file)
+#: is served by the CS1 oracle, trained on moderate slopes
+ORACLE_FAMILIES = ("CS1", "CS2")
+
+
+def oracle_family(terrain_family: str) -> str:
+    """The family whose oracle serves a terrain of ``terrain_family``."""
+    return terrain_family if terrain_family in ORACLE_FAMILIES else "CS1"
+
+
+def checkpoint_for_terrain(terrain_family: str, directory: str | Path = CHECKPOINT_DIR) -> Path:
+    return checkpoint_path(oracle_family(terrain_family), directory)
+
+
+def checkpoint_path(family: str, directory: str | Path = CHECKPOINT_DIR, suffix: str = ".pt") -> Path:
+    """The oracle of a terrain family in ``directory``: ``oracle_<family>.pt`` (``suffix=".json"``:
+    its metadata beside it)."""
+    return Path(directory) / f"oracle_{family}{suffix}"
 
 
 def make_network(input_size: int, output_size: int = OUTPUT_SIZE):

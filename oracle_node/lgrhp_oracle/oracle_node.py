@@ -1,89 +1,84 @@
-"""oracle_node: answers each /lgrhp/cycle_start with the /lgrhp/local_objective of that cycle.
+"""oracle_node (``lgrhp-oracle``): answers each /lgrhp/cycle_start with the /lgrhp/local_objective
+of that cycle.
 
 It loads the checkpoint of the terrain's family when a terrain arrives (parameter
 ``checkpoint_dir``, default the committed ``oracle_node/data/checkpoints``, or an explicit
 ``checkpoint`` file) and warms it up on the terrain's start state; only then does it subscribe
-to the cycle starts, so a planner that waits for a listener knows the oracle is ready. Bad input (NaN state, unknown surface, no terrain or checkpoint yet)
-is logged and gets no objective; the node keeps running. Each objective carries its cycle's
-deadline (copied from the cycle start) and is stamped with the node's clock (simulated time
-with ``use_sim_time``).
+to the cycle starts, so a planner that waits for a listener knows the oracle is ready. Bad
+input (NaN state, unknown surface, no terrain or checkpoint yet) is logged and gets no
+objective; the node keeps running. Each objective carries its cycle's deadline (copied from the
+cycle start) and is stamped with the node's clock (simulated time with ``use_sim_time``).
+It loads torch, never CasADi: the solver is the planner's.
 """
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
+import torch
+from rclpy.node import Node
 
-def make_oracle_node():
-    import torch
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-    from lgrhp_core import ros_conversions as conv
-    from lgrhp_core.terrain import TerrainError
-    from lgrhp_msgs.msg import CycleStart, LocalObjective, Terrain as TerrainMsg
-    from lgrhp_oracle.model import CheckpointError, load_oracle
-    from lgrhp_oracle.predict import predict_objective
-    from lgrhp_oracle.train import CHECKPOINT_DIR
-    from lgrhp_core.stance import initial_start
-
-    torch.set_num_threads(1)  # shares the cores with the solver and the simulator
-
-    class OracleNode(Node):
-        def __init__(self) -> None:
-            super().__init__("oracle")
-            self.checkpoint = self.declare_parameter("checkpoint", "").value
-            self.checkpoint_dir = Path(self.declare_parameter("checkpoint_dir", str(CHECKPOINT_DIR)).value)
-            self.terrain, self.oracle = None, None
-            latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.create_subscription(TerrainMsg, "/lgrhp/terrain", self._on_terrain, latched)
-            # the cycle starts are subscribed once an oracle is loaded and warmed up: the planner
-            # (LG-RHP) starts its first cycle's clock only when the oracle listens
-            self.start_sub = None
-            self.pub = self.create_publisher(LocalObjective, "/lgrhp/local_objective", 10)
-            self.get_logger().info("waiting for a terrain")
-
-        def _on_terrain(self, msg) -> None:
-            try:
-                terrain = conv.terrain_from_msg(msg)
-            except TerrainError as exc:
-                self.get_logger().error(f"invalid terrain '{msg.name}': {exc}")
-                return
-            family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
-            path = Path(self.checkpoint) if self.checkpoint else self.checkpoint_dir / f"oracle_{family}.pt"
-            try:
-                self.oracle = load_oracle(path, family=None if self.checkpoint else family)
-            except CheckpointError as exc:
-                self.get_logger().error(str(exc))
-                self.oracle = None
-                return
-            self.terrain = terrain
-            try:  # torch's first forward pass is slow: not on the first cycle's clock
-                predict_objective(self.oracle, terrain, initial_start(terrain))
-            except ValueError as exc:
-                self.get_logger().warning(f"warm-up on the terrain's start state: {exc}")
-            if self.start_sub is None:
-                self.start_sub = self.create_subscription(CycleStart, "/lgrhp/cycle_start", self._on_start, 10)
-            self.get_logger().info(f"terrain {terrain.name}: using {path.name} ({self.oracle.metadata.get('family')})")
-
-        def _on_start(self, msg) -> None:
-            if self.terrain is None or self.oracle is None:
-                self.get_logger().error(f"cycle {msg.cycle}: no terrain or no oracle checkpoint yet; no objective")
-                return
-            start = conv.cycle_start_from_msg(msg)
-            try:
-                objective, elapsed = predict_objective(self.oracle, self.terrain, start)
-            except ValueError as exc:
-                self.get_logger().error(f"no objective: {exc}")
-                return
-            surface = self.terrain.surface(start.next_surface_ids[0])
-            self.pub.publish(conv.objective_to_msg(start.cycle, start.swing_foot, objective, surface, elapsed,
-                                                   self.get_clock().now().to_msg(), deadline_s=start.deadline_s))
-
-    return OracleNode()
+from lgrhp_core.stance import initial_start
+from lgrhp_core.terrain import TerrainError
+from lgrhp_msgs.msg import CycleStart, LocalObjective
+from lgrhp_msgs.msg import Terrain as TerrainMsg
+from lgrhp_oracle.model import CHECKPOINT_DIR, CheckpointError, checkpoint_for_terrain, load_oracle
+from lgrhp_oracle.predict import predict_objective
+from lgrhp_ros import conversions as conv
+from lgrhp_ros import topics
+from lgrhp_ros.runtime import run_node
 
 
-def main() -> None:
-    from lgrhp_core.ros_runtime import run_node
+class OracleNode(Node):
+    def __init__(self) -> None:
+        super().__init__("oracle")
+        torch.set_num_threads(1)  # shares the cores with the solver and the simulator
+        self.checkpoint = self.declare_parameter("checkpoint", "").value
+        self.checkpoint_dir = Path(self.declare_parameter("checkpoint_dir", str(CHECKPOINT_DIR)).value)
+        self.terrain, self.oracle = None, None
+        self.create_subscription(TerrainMsg, topics.TERRAIN, self._on_terrain, topics.latched_qos())
+        # the cycle starts are subscribed once an oracle is loaded and warmed up: the planner
+        # (LG-RHP) starts its first cycle's clock only when the oracle listens
+        self.start_sub = None
+        self.pub = self.create_publisher(LocalObjective, topics.LOCAL_OBJECTIVE, topics.CYCLE_DEPTH)
+        self.get_logger().info("waiting for a terrain")
 
-    sys.exit(run_node(make_oracle_node))
+    def _on_terrain(self, msg) -> None:
+        try:
+            terrain = conv.terrain_from_msg(msg)
+        except TerrainError as exc:
+            self.get_logger().error(f"invalid terrain '{msg.name}': {exc}")
+            return
+        path = Path(self.checkpoint) if self.checkpoint else checkpoint_for_terrain(terrain.family, self.checkpoint_dir)
+        try:
+            self.oracle = load_oracle(path, family=None if self.checkpoint else path.stem.removeprefix("oracle_"))
+        except CheckpointError as exc:
+            self.get_logger().error(str(exc))
+            self.oracle = None
+            return
+        self.terrain = terrain
+        try:  # torch's first forward pass is slow: not on the first cycle's clock
+            predict_objective(self.oracle, terrain, initial_start(terrain))
+        except ValueError as exc:
+            self.get_logger().warning(f"warm-up on the terrain's start state: {exc}")
+        if self.start_sub is None:
+            self.start_sub = self.create_subscription(CycleStart, topics.CYCLE_START, self._on_start, topics.CYCLE_DEPTH)
+        self.get_logger().info(f"terrain {terrain.name}: using {path.name} ({self.oracle.metadata.get('family')})")
+
+    def _on_start(self, msg) -> None:
+        if self.terrain is None or self.oracle is None:
+            self.get_logger().error(f"cycle {msg.cycle}: no terrain or no oracle checkpoint yet; no objective")
+            return
+        start = conv.cycle_start_from_msg(msg)
+        try:
+            objective, elapsed = predict_objective(self.oracle, self.terrain, start)
+        except ValueError as exc:
+            self.get_logger().error(f"no objective: {exc}")
+            return
+        surface = self.terrain.surface(start.next_surface_ids[0])
+        self.pub.publish(conv.objective_to_msg(start.cycle, start.swing_foot, objective, surface, elapsed,
+                                               self.get_clock().now().to_msg(), deadline_s=start.deadline_s))
+
+
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run_node(OracleNode, args))

@@ -5,8 +5,7 @@ import time
 
 from lgrhp_core.cycle import CycleStart, LocalObjective, phase_duration_bounds
 from lgrhp_core.terrain import Terrain
-from lgrhp_oracle.datagen import NEXT_SURFACES
-from lgrhp_oracle.features import decode_outputs, input_features, input_from_start
+from lgrhp_oracle.features import NEXT_SURFACES, decode_outputs, input_features, input_from_start
 from lgrhp_oracle.model import Oracle
 
 

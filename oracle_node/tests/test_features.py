@@ -6,14 +6,23 @@ import pytest
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_oracle.features import (OUTPUT_SIZE, OracleInput, decode_outputs, input_features, input_from_start, input_size,
-                                   mirrored_sample, output_targets, reflect_surfaces)
+from lgrhp_oracle.features import (
+    OUTPUT_SIZE,
+    OracleInput,
+    decode_outputs,
+    input_features,
+    input_from_start,
+    input_size,
+    mirrored_sample,
+    output_targets,
+    reflect_surfaces,
+)
 
 
 def _cycle_input(seed: int, swing: int = 0) -> tuple[OracleInput, np.ndarray, np.ndarray, np.ndarray]:
     t = generate_terrain("CS1", seed)
     rng = np.random.default_rng(seed)
-    (lf, ls), (rf, rs) = t.sequence[0], t.sequence[1]
+    (_, ls), (_, rs) = t.sequence[0], t.sequence[1]
     feet = np.array([t.surface(ls).point_from_coords(0.5, 0.1), t.surface(rs).point_from_coords(0.5, 0.9)])
     nxt = np.array([t.surface(sid).vertices_w for _, sid in t.sequence[2:6]])
     inp = OracleInput(swing, rng.normal(size=9) + [0, 0, 0.9, 0, 0, 0, 0, 0, 0], feet,
@@ -111,7 +120,8 @@ def test_ground_truth_of_the_mirrored_terrain_is_the_mirrored_ground_truth():
         report, result = loop.run_cycle(t, start, None)
         assert result is not None and result.converged, report.message
         plan = result.plan
-        samples.append((input_from_start(start, t, 4), plan.state(plan.executed_end_knot), plan.foot_pos_w[2], plan.phase_durations_s[:3]))
+        samples.append((input_from_start(start, t, 4), plan.state(plan.executed_end_knot), plan.foot_pos_w[2],
+                        plan.phase_durations_s[:3]))
     expected = mirrored_sample(*samples[0])
     np.testing.assert_allclose(input_features(samples[1][0]), input_features(expected[0]), atol=1e-9)
     np.testing.assert_allclose(output_targets(*samples[1]), output_targets(*expected), atol=1e-5)

@@ -45,7 +45,6 @@ from lgrhp_core.plan import Plan
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import Terrain
 
-
 #: the CoM's lookahead along its start velocity, and the margin inside the polytopes (see above)
 LOOKAHEAD_S = 0.05   # the shortest pre-swing (config planner.double_support_s)
 POLYTOPE_MARGIN_M = 0.01
@@ -143,7 +142,8 @@ def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None, p
     elif step.mode == STANDING:
         x0, scale = np.r_[np.asarray(step.measured_x, float)[0:6], np.zeros(3)], 1.0
         if predicted and previous is not None:
-            feet = {int(previous.foot_ids[1]): previous.foot_pos_w[1].copy(), int(previous.foot_ids[2]): previous.foot_pos_w[2].copy()}
+            feet = {int(previous.foot_ids[1]): previous.foot_pos_w[1].copy(),
+                    int(previous.foot_ids[2]): previous.foot_pos_w[2].copy()}
         elif predicted:
             from lgrhp_core.stance import initial_feet
 

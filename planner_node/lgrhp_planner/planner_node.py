@@ -39,24 +39,22 @@ import time
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from lgrhp_core import ros_conversions as conv
 from lgrhp_core.cycle import FAILED, TIMEOUT, CycleReport
-from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
+from lgrhp_core.methods import LGRHP, PLANNER_METHODS
 from lgrhp_core.terrain import TerrainError
-from lgrhp_msgs.msg import CentroidalPlan, CycleReport as CycleReportMsg, CycleStart as CycleStartMsg
-from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg, StepStart as StepStartMsg, Terrain as TerrainMsg
+from lgrhp_msgs.msg import CentroidalPlan
+from lgrhp_msgs.msg import CycleReport as CycleReportMsg
+from lgrhp_msgs.msg import CycleStart as CycleStartMsg
+from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg
+from lgrhp_msgs.msg import StepStart as StepStartMsg
+from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_planner.online import StartError, start_from_step
 from lgrhp_planner.rhp import RhpLoop
 from lgrhp_planner.to.formulation import baseline, lgrhp
-
-TOPIC_TERRAIN = "/lgrhp/terrain"
-TOPIC_STEP_START = "/lgrhp/step_start"
-TOPIC_CYCLE_START = "/lgrhp/cycle_start"
-TOPIC_OBJECTIVE = "/lgrhp/local_objective"
-TOPIC_PLAN = "/lgrhp/plan"
-TOPIC_REPORT = "/lgrhp/cycle_report"
+from lgrhp_ros import conversions as conv
+from lgrhp_ros import topics
+from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
 
 #: plans are published this long before the time-left limit runs out (DDS delivery) [s]
 DELIVERY_MARGIN_S = 0.005
@@ -67,31 +65,26 @@ class Planner(Node):
 
     def __init__(self) -> None:
         super().__init__("planner")
-        self.method = self.declare_parameter("method", "lgrhp").value
-        ph = int(self.declare_parameter("prediction_steps", 1).value)
-        self.loop_mode = self.declare_parameter("loop", "closed").value
-        self.sim_mode = self.declare_parameter("sim_mode", "synchronized").value
-        self.online = bool(self.declare_parameter("online", True).value)
-        self.max_cycles = int(self.declare_parameter("max_cycles", 0).value)
-        eps = float(self.declare_parameter("eps", -1.0).value)
-        self.oracle_timeout_s = float(self.declare_parameter("oracle_timeout_s", 10.0).value)
-        self.exit_when_done = bool(self.declare_parameter("exit_when_done", False).value)
-        self.wait_for_subscribers_s = float(self.declare_parameter("wait_for_subscribers_s", 0.0).value)
-        for name, value, allowed in (("method", self.method, ("lgrhp", "baseline")), ("loop", self.loop_mode, ("closed", "open")),
+        p = declare_parameters(self)
+        self.method, ph, self.loop_mode, self.sim_mode = p["method"], int(p["prediction_steps"]), p["loop"], p["sim_mode"]
+        self.online, self.max_cycles, eps = bool(p["online"]), int(p["max_cycles"]), float(p["eps"])
+        self.oracle_timeout_s, self.exit_when_done = float(p["oracle_timeout_s"]), bool(p["exit_when_done"])
+        self.wait_for_subscribers_s = float(p["wait_for_subscribers_s"])
+        for name, value, allowed in (("method", self.method, PLANNER_METHODS), ("loop", self.loop_mode, ("closed", "open")),
                                      ("sim_mode", self.sim_mode, ("synchronized", "realtime"))):
             if value not in allowed:
                 self.get_logger().error(f"unknown {name} {value!r} (expected one of {', '.join(allowed)})")
                 raise SystemExit(2)
-        form = lgrhp() if self.method == "lgrhp" else baseline(ph)
+        form = lgrhp() if self.method == LGRHP else baseline(ph)
         self.get_logger().info(f"building the {form.name} TO")
-        self.loop = RhpLoop(form, objective_provider=self._wait_for_objective if self.method == "lgrhp" else None,
+        self.loop = RhpLoop(form, objective_provider=self._wait_for_objective if self.method == LGRHP else None,
                             online=self.online, eps=eps if eps >= 0 else None)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(TerrainMsg, TOPIC_TERRAIN, self._on_terrain, latched)
-        self.create_subscription(LocalObjectiveMsg, TOPIC_OBJECTIVE, self._on_objective, 10)
-        self.pub_start = self.create_publisher(CycleStartMsg, TOPIC_CYCLE_START, 10)
-        self.pub_plan = self.create_publisher(CentroidalPlan, TOPIC_PLAN, 10)
-        self.pub_report = self.create_publisher(CycleReportMsg, TOPIC_REPORT, 10)
+        depth = topics.CYCLE_DEPTH
+        self.create_subscription(TerrainMsg, topics.TERRAIN, self._on_terrain, topics.latched_qos())
+        self.create_subscription(LocalObjectiveMsg, topics.LOCAL_OBJECTIVE, self._on_objective, depth)
+        self.pub_start = self.create_publisher(CycleStartMsg, topics.CYCLE_START, depth)
+        self.pub_plan = self.create_publisher(CentroidalPlan, topics.PLAN, depth)
+        self.pub_report = self.create_publisher(CycleReportMsg, topics.CYCLE_REPORT, depth)
         self.step_sub = None
         self.pending_terrain = None
         self.terrain = None
@@ -154,7 +147,8 @@ class Planner(Node):
         line = (f"cycle {report.cycle}: {report.status_name} ({report.solver_status}, {report.iterations} it, "
                 f"solve {report.solve_time_s:.3f} s + oracle {report.oracle_time_s:.3f} s / budget {report.time_budget_s:.2f} s)")
         if report.deadline_s:
-            line += f", deadline {report.deadline_s:.3f} s" + (f", ready {report.ready_time_s:.3f} s" if report.ready_time_s else "")
+            line += (f", deadline {report.deadline_s:.3f} s"
+                     + (f", ready {report.ready_time_s:.3f} s" if report.ready_time_s else ""))
         if report.status == FAILED:
             self.get_logger().error(line + f": {report.message}")
         elif report.status == TIMEOUT:
@@ -173,14 +167,14 @@ class Planner(Node):
         (and cycle start) topics, so that no cycle goes unrecorded, and, for LG-RHP, the oracle
         to listen to the cycle starts (it subscribes once its checkpoint is ready)."""
         end = time.monotonic() + self.wait_for_subscribers_s
-        pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == "lgrhp" else [])
+        pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == LGRHP else [])
         while time.monotonic() < end and not (all(RECORDER_NODE in subscriber_names(self, p.topic_name) for p in pubs)
                                               and self._oracle_listens()):
             rclpy.spin_once(self, timeout_sec=0.05)
 
     def _oracle_listens(self) -> bool:
         """LG-RHP: a node other than the recorder listens to the cycle starts (the oracle)."""
-        return self.method != "lgrhp" or bool(subscriber_names(self, TOPIC_CYCLE_START) - {RECORDER_NODE})
+        return self.method != LGRHP or bool(subscriber_names(self, topics.CYCLE_START) - {RECORDER_NODE})
 
     def _take_terrain(self) -> bool:
         msg, self.pending_terrain = self.pending_terrain, None
@@ -204,8 +198,8 @@ class Planner(Node):
             if self.loop_mode == "open":
                 return self._open_loop_episode()
             if self.step_sub is None:
-                self.step_sub = self.create_subscription(StepStartMsg, TOPIC_STEP_START, self._on_step_start, 10)
-            self.get_logger().info(f"terrain {self.terrain.name}: planning each step start on {TOPIC_STEP_START}")
+                self.step_sub = self.create_subscription(StepStartMsg, topics.STEP_START, self._on_step_start, topics.CYCLE_DEPTH)
+            self.get_logger().info(f"terrain {self.terrain.name}: planning each step start on {topics.STEP_START}")
         while self.pending_steps and self.pending_terrain is None:
             self._closed_loop_cycle(self.pending_steps.pop(0))
         return True
@@ -283,7 +277,7 @@ class Planner(Node):
         self._publish(report, plan, start_time_s=deadline_s)
 
     def _plan(self, start, cycle: int):
-        if self.method != "lgrhp":  # LG-RHP's goes to the oracle; every method's start is recorded
+        if self.method != LGRHP:  # LG-RHP's goes to the oracle; every method's start is recorded
             self.pub_start.publish(conv.cycle_start_to_msg(start))
         if start.deviation_scale < 1.0:
             self.get_logger().info(f"cycle {cycle}: {100 * start.deviation_scale:.0f}% of the measured deviation carried "
@@ -297,23 +291,5 @@ class Planner(Node):
         return self._now_s()
 
 
-def main() -> None:
-    from rclpy.executors import ExternalShutdownException
-
-    rclpy.init(args=sys.argv)
-    node = None
-    try:
-        node = Planner()
-        while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.05)
-            if not node.step():
-                break
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        sys.exit(int(exc.code or 0))
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run_node(Planner, args))

@@ -34,8 +34,6 @@ from lgrhp_core.terrain import Terrain
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
 from lgrhp_planner.to.problem import CycleProblem
 
-
-
 # An objective provider answers a cycle start with (objective or None, oracle time [s]);
 # None means no objective could be had (e.g. the oracle rejected the input).
 ObjectiveProvider = Callable[[CycleStart], tuple[LocalObjective | None, float]]

@@ -6,8 +6,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from lgrhp_planner.rhp import RhpLoop, initial_start
 from lgrhp_core.terrain_gen import generate_terrain
+from lgrhp_planner.rhp import RhpLoop, initial_start
 
 
 def _random_point(to, rng):

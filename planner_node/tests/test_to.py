@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from planner_helpers import terrain_with_step_slope
+
 from lgrhp_core.terrain_gen import generate_terrain
 from lgrhp_planner.checker import check_plan, violations
 from lgrhp_planner.rhp import RhpLoop, initial_start

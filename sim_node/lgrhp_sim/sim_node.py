@@ -52,14 +52,26 @@ import sys
 import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
-TERRAIN_TOPIC = "/lgrhp/terrain"
-COMMAND_TOPIC = "/lgrhp/joint_command"
-ROBOT_STATE_TOPIC = "/lgrhp/robot_state"
-JOINT_STATE_TOPIC = "/lgrhp/joint_states"
-BASE_STATE_TOPIC = "/lgrhp/base_state"
-FOOT_WRENCH_TOPICS = {0: "/lgrhp/foot_wrenches/left", 1: "/lgrhp/foot_wrenches/right"}
-RTF_TOPIC = "/lgrhp/sim/real_time_factor"
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import load_config
+from lgrhp_core.terrain import Terrain, TerrainError
+from lgrhp_msgs.msg import JointCommand, RobotState
+from lgrhp_msgs.msg import Terrain as TerrainMsg
+from lgrhp_ros import topics
+from lgrhp_ros.conversions import stamp_to_s, terrain_from_msg
+from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
+from lgrhp_sim.mujoco_model import sim_config
+
 MODES = ("synchronized", "realtime")
 
 
@@ -109,312 +121,283 @@ class CommandMapper:
         return tuple(values)
 
 
-def make_sim_node():
-    from rclpy.event_handler import PublisherEventCallbacks
-    from rclpy.node import Node
-    from rclpy.parameter import Parameter
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+class SimNode(Node):
+    def __init__(self) -> None:
+        # no parameter / type-description services: every waitable of the node costs the
+        # executor time on each of the 500 commands per second
+        super().__init__("sim", start_parameter_services=False, parameter_overrides=[
+            Parameter("start_type_description_service", value=False)])
+        p = declare_parameters(self)
+        self.control_period_s = float(self.declare_parameter(
+            "control_period_s", float(load_config()["controller"]["control_period_s"])).value)
+        self.mode, self.duration_s, terrain_file = p["mode"], float(p["duration_s"]), p["terrain_file"]
+        self.rtf_log_period_s, self.auxiliary_period_s = float(p["rtf_log_period_s"]), float(p["auxiliary_period_s"])
+        self.next_auxiliary_s = -1.0
+        republish_period_s = float(p["republish_period_s"])
+        if self.mode not in MODES:
+            self.get_logger().error(f"unknown mode {self.mode!r}; expected one of {', '.join(MODES)}")
+            raise SystemExit(2)
+        dt = float(sim_config()["timestep_s"])
+        self.steps_per_period = int(round(self.control_period_s / dt))
+        if self.steps_per_period < 1 or abs(self.steps_per_period * dt - self.control_period_s) > 1e-9:
+            self.get_logger().error(f"control_period_s {self.control_period_s} is not a whole number of "
+                                    f"simulation steps of {dt} s")
+            raise SystemExit(2)
+        self.sim = None
+        self.mapper = None
+        self.started = False          # first command received
+        self.fall_logged = False
+        self.malformed = 0
+        self.stale = 0
+        self.ahead = collections.deque()  # synchronized: (stamp, command) for later ticks, in order
+        reliable = topics.stream_qos()
 
-    from builtin_interfaces.msg import Time
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState
-    from std_msgs.msg import Float64
+        def publisher(msg_type, topic):
+            # without the default QoS-event handlers: they are waitables the executor polls on
+            # every command (the command subscription keeps its incompatible-QoS warnings)
+            return self.create_publisher(msg_type, topic, reliable,
+                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
-    from lgrhp_core import LEFT, RIGHT
-    from lgrhp_core.ros_conversions import stamp_to_s, terrain_from_msg
-    from lgrhp_core.ros_runtime import RECORDER_NODE, subscriber_names
-    from lgrhp_core.terrain import Terrain, TerrainError
-    from lgrhp_msgs.msg import JointCommand, RobotState
-    from lgrhp_msgs.msg import Terrain as TerrainMsg
-    from lgrhp_sim.mujoco_model import sim_config
-
-    class SimNode(Node):
-        def __init__(self) -> None:
-            # no parameter / type-description services: every waitable of the node costs the
-            # executor time on each of the 500 commands per second
-            super().__init__("sim", start_parameter_services=False, parameter_overrides=[
-                Parameter("start_type_description_service", value=False)])
-            self.mode = self.declare_parameter("mode", "synchronized").value
-            self.control_period_s = float(self.declare_parameter("control_period_s", 0.002).value)
-            self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
-            terrain_file = self.declare_parameter("terrain_file", "").value
-            self.rtf_log_period_s = float(self.declare_parameter("rtf_log_period_s", 5.0).value)
-            self.auxiliary_period_s = float(self.declare_parameter("auxiliary_period_s", 0.02).value)
-            self.next_auxiliary_s = -1.0
-            republish_period_s = float(self.declare_parameter("republish_period_s", 0.5).value)
-            if self.mode not in MODES:
-                self.get_logger().error(f"unknown mode {self.mode!r}; expected one of {', '.join(MODES)}")
-                raise SystemExit(2)
-            dt = float(sim_config()["timestep_s"])
-            self.steps_per_period = int(round(self.control_period_s / dt))
-            if self.steps_per_period < 1 or abs(self.steps_per_period * dt - self.control_period_s) > 1e-9:
-                self.get_logger().error(f"control_period_s {self.control_period_s} is not a whole number of "
-                                        f"simulation steps of {dt} s")
-                raise SystemExit(2)
-            self.sim = None
-            self.mapper = None
-            self.started = False          # first command received
-            self.fall_logged = False
-            self.malformed = 0
-            self.stale = 0
-            self.ahead = collections.deque()  # synchronized: (stamp, command) for later ticks, in order
-            reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-            def publisher(msg_type, topic):
-                # without the default QoS-event handlers: they are waitables the executor polls on
-                # every command (the command subscription keeps its incompatible-QoS warnings)
-                return self.create_publisher(msg_type, topic, reliable,
-                                             event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
-
-            self.pub_state = publisher(RobotState, ROBOT_STATE_TOPIC)
-            self.pub_clock = publisher(Clock, "/clock")
-            self.pub_joints = publisher(JointState, JOINT_STATE_TOPIC)
-            self.pub_base = publisher(Odometry, BASE_STATE_TOPIC)
-            self.pub_wrench = {f: publisher(WrenchStamped, t) for f, t in FOOT_WRENCH_TOPICS.items()}
-            self.pub_rtf = publisher(Float64, RTF_TOPIC)
-            self.create_subscription(JointCommand, COMMAND_TOPIC, self.on_command, reliable)
-            self._msgs = {"state": RobotState(), "clock": Clock(), "joints": JointState(), "base": Odometry(),
-                          "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
-            self._time_msg = Time
-            self._feet = (LEFT, RIGHT)
-            self.republish_timer = self.create_timer(republish_period_s, self.republish_until_started)
-            # the first state (which starts the controller, hence the run) waits for the recorder
-            self.wait_for_recorder_s = float(self.declare_parameter("wait_for_recorder_s", 0.0).value)
-            self.announced = False
-            self.wait_timer = self.create_timer(0.05, self.announce_when_recorded) if self.wait_for_recorder_s > 0 else None
-            if terrain_file:
-                try:
-                    self.build(Terrain.load(terrain_file))
-                except (TerrainError, ValueError) as exc:
-                    self.get_logger().error(f"invalid terrain: {exc}")
-                    raise SystemExit(2) from None
-            else:
-                latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-                self.create_subscription(TerrainMsg, TERRAIN_TOPIC, self.on_terrain, latched)
-                self.get_logger().info(f"waiting for the terrain on {TERRAIN_TOPIC}")
-            self.realtime_timer = None
-            self.push_force_n = [float(f) for f in self.declare_parameter("push_force_n", [0.0, 0.0, 0.0]).value]
-            self.push_start_s = float(self.declare_parameter("push_start_s", -1.0).value)
-            self.push_duration_s = float(self.declare_parameter("push_duration_s", 0.1).value)
-            self.pushing = False
-            if len(self.push_force_n) != 3 or not np.all(np.isfinite(self.push_force_n)):
-                self.get_logger().error(f"push_force_n must be 3 finite numbers, got {self.push_force_n}")
-                raise SystemExit(2)
-
-        # --- set-up ------------------------------------------------------------------------
-        def on_terrain(self, msg) -> None:
-            if self.sim is not None:
-                return
+        self.pub_state = publisher(RobotState, topics.ROBOT_STATE)
+        self.pub_clock = publisher(Clock, topics.CLOCK)
+        self.pub_joints = publisher(JointState, topics.JOINT_STATES)
+        self.pub_base = publisher(Odometry, topics.BASE_STATE)
+        self.pub_wrench = {f: publisher(WrenchStamped, t) for f, t in topics.FOOT_WRENCHES.items()}
+        self.pub_rtf = publisher(Float64, topics.REAL_TIME_FACTOR)
+        self.create_subscription(JointCommand, topics.JOINT_COMMAND, self.on_command, reliable)
+        self._msgs = {"state": RobotState(), "clock": Clock(), "joints": JointState(), "base": Odometry(),
+                      "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
+        self._time_msg = Time
+        self._feet = (LEFT, RIGHT)
+        self.republish_timer = self.create_timer(republish_period_s, self.republish_until_started)
+        # the first state (which starts the controller, hence the run) waits for the recorder
+        self.wait_for_recorder_s = float(p["wait_for_recorder_s"])
+        self.announced = False
+        self.wait_timer = self.create_timer(0.05, self.announce_when_recorded) if self.wait_for_recorder_s > 0 else None
+        if terrain_file:
             try:
-                terrain = terrain_from_msg(msg)
-            except TerrainError as exc:
-                self.get_logger().error(f"invalid terrain message: {exc}")
+                self.build(Terrain.load(terrain_file))
+            except (TerrainError, ValueError) as exc:
+                self.get_logger().error(f"invalid terrain: {exc}")
                 raise SystemExit(2) from None
-            self.build(terrain)
+        else:
+            self.create_subscription(TerrainMsg, topics.TERRAIN, self.on_terrain, topics.latched_qos())
+            self.get_logger().info(f"waiting for the terrain on {topics.TERRAIN}")
+        self.realtime_timer = None
+        self.push_force_n = [float(f) for f in p["push_force_n"]]
+        self.push_start_s, self.push_duration_s = float(p["push_start_s"]), float(p["push_duration_s"])
+        self.pushing = False
+        if len(self.push_force_n) != 3 or not np.all(np.isfinite(self.push_force_n)):
+            self.get_logger().error(f"push_force_n must be 3 finite numbers, got {self.push_force_n}")
+            raise SystemExit(2)
 
-        def build(self, terrain) -> None:
-            from lgrhp_sim.simulator import TalosSim
+    # --- set-up ------------------------------------------------------------------------
+    def on_terrain(self, msg) -> None:
+        if self.sim is not None:
+            return
+        try:
+            terrain = terrain_from_msg(msg)
+        except TerrainError as exc:
+            self.get_logger().error(f"invalid terrain message: {exc}")
+            raise SystemExit(2) from None
+        self.build(terrain)
 
-            t0 = time.perf_counter()
-            self.sim = TalosSim(terrain)
-            self.mapper = CommandMapper(self.sim.joint_names)
-            base_link = self.sim.model.body(1).name
-            js = self._msgs["joints"]
-            js.name = list(self.sim.joint_names)
-            state = self._msgs["state"]
-            state.header.frame_id = "world"
-            state.joint_names = list(self.sim.joint_names)
-            base = self._msgs["base"]
-            base.header.frame_id, base.child_frame_id = "world", base_link
-            for w in self._msgs["wrench"].values():
-                w.header.frame_id = "world"
-            self.get_logger().info(
-                f"MuJoCo Talos on terrain {terrain.name or '(unnamed)'} ({len(terrain.surfaces)} surfaces) "
-                f"built in {time.perf_counter() - t0:.2f} s; mode {self.mode}, control period "
-                f"{self.control_period_s * 1e3:.1f} ms ({self.steps_per_period} steps); waiting for the first command")
-            self.built_at = time.monotonic()
-            self.announce_when_recorded()
+    def build(self, terrain) -> None:
+        from lgrhp_sim.simulator import TalosSim
 
-        def recorder_listens(self) -> bool:
-            """A node named 'recorder' subscribes to every topic the simulator publishes, and to the commands."""
-            topics = [pub.topic_name for pub in (self.pub_state, self.pub_joints, self.pub_base, self.pub_clock,
-                                                 *self.pub_wrench.values())] + [COMMAND_TOPIC]
-            return all(RECORDER_NODE in subscriber_names(self, t) for t in topics)
+        t0 = time.perf_counter()
+        self.sim = TalosSim(terrain)
+        self.mapper = CommandMapper(self.sim.joint_names)
+        base_link = self.sim.model.body(1).name
+        js = self._msgs["joints"]
+        js.name = list(self.sim.joint_names)
+        state = self._msgs["state"]
+        state.header.frame_id = "world"
+        state.joint_names = list(self.sim.joint_names)
+        base = self._msgs["base"]
+        base.header.frame_id, base.child_frame_id = "world", base_link
+        for w in self._msgs["wrench"].values():
+            w.header.frame_id = "world"
+        self.get_logger().info(
+            f"MuJoCo Talos on terrain {terrain.name or '(unnamed)'} ({len(terrain.surfaces)} surfaces) "
+            f"built in {time.perf_counter() - t0:.2f} s; mode {self.mode}, control period "
+            f"{self.control_period_s * 1e3:.1f} ms ({self.steps_per_period} steps); waiting for the first command")
+        self.built_at = time.monotonic()
+        self.announce_when_recorded()
 
-        def announce_when_recorded(self) -> None:
-            """Publish the start state once the recorder listens (or wait_for_recorder_s passed):
-            DDS discovery can take seconds, and the run must be recorded from its first tick."""
-            if self.sim is None or self.announced:
+    def recorder_listens(self) -> bool:
+        """A node named 'recorder' subscribes to every topic the simulator publishes, and to the commands."""
+        names = [pub.topic_name for pub in (self.pub_state, self.pub_joints, self.pub_base, self.pub_clock,
+                                            *self.pub_wrench.values())] + [topics.JOINT_COMMAND]
+        return all(RECORDER_NODE in subscriber_names(self, t) for t in names)
+
+    def announce_when_recorded(self) -> None:
+        """Publish the start state once the recorder listens (or wait_for_recorder_s passed):
+        DDS discovery can take seconds, and the run must be recorded from its first tick."""
+        if self.sim is None or self.announced:
+            return
+        if self.wait_for_recorder_s > 0 and not self.recorder_listens():
+            if time.monotonic() - self.built_at < self.wait_for_recorder_s:
                 return
-            if self.wait_for_recorder_s > 0 and not self.recorder_listens():
-                if time.monotonic() - self.built_at < self.wait_for_recorder_s:
-                    return
-                self.get_logger().warning(f"no recorder on the state topics after {self.wait_for_recorder_s:.1f} s: starting anyway")
-            self.announced = True
-            if self.wait_timer is not None:
-                self.wait_timer.cancel()
+            self.get_logger().warning(f"no recorder on the state topics after {self.wait_for_recorder_s:.1f} s: starting anyway")
+        self.announced = True
+        if self.wait_timer is not None:
+            self.wait_timer.cancel()
+        self.publish_state()
+
+    # --- state out ---------------------------------------------------------------------
+    def publish_state(self) -> None:
+        sim, msgs = self.sim, self._msgs
+        t = sim.time_s
+        sec = int(t)
+        stamp = self._time_msg(sec=sec, nanosec=int(round((t - sec) * 1e9)))
+        if stamp.nanosec >= 1_000_000_000:
+            stamp = self._time_msg(sec=sec + 1, nanosec=stamp.nanosec - 1_000_000_000)
+        q, v = sim.state()
+        torques = sim.applied_torques()
+        # array('d') is taken as is by the message setters (no per-element checks)
+        state = msgs["state"]
+        state.header.stamp = stamp
+        state.joint_position = array.array("d", q[7:].tobytes())
+        state.joint_velocity = array.array("d", v[6:].tobytes())
+        state.joint_effort = array.array("d", torques.tobytes())
+        state.base_pose = array.array("d", q[:7].tobytes())
+        state.base_twist = array.array("d", v[:6].tobytes())
+        self.pub_state.publish(state)
+        # the controller takes robot_state only; the standard messages follow at
+        # auxiliary_period_s (every control period they would cost the loop ~0.3 ms)
+        if t < self.next_auxiliary_s - 1e-9:
+            return
+        self.next_auxiliary_s = t + self.auxiliary_period_s
+        js = msgs["joints"]
+        js.header.stamp = stamp
+        js.position, js.velocity, js.effort = state.joint_position, state.joint_velocity, state.joint_effort
+        self.pub_joints.publish(js)
+        base = msgs["base"]
+        base.header.stamp = stamp
+        p, o = base.pose.pose.position, base.pose.pose.orientation
+        p.x, p.y, p.z = float(q[0]), float(q[1]), float(q[2])
+        o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
+        lin, ang = base.twist.twist.linear, base.twist.twist.angular
+        lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
+        ang.x, ang.y, ang.z = float(v[3]), float(v[4]), float(v[5])
+        self.pub_base.publish(base)
+        msgs["clock"].clock = stamp
+        self.pub_clock.publish(msgs["clock"])
+        wrenches = sim.foot_wrenches()
+        for foot in self._feet:
+            w, ws = wrenches[foot], msgs["wrench"][foot]
+            ws.header.stamp = stamp
+            f, tq = ws.wrench.force, ws.wrench.torque
+            f.x, f.y, f.z = float(w[0]), float(w[1]), float(w[2])
+            tq.x, tq.y, tq.z = float(w[3]), float(w[4]), float(w[5])
+            self.pub_wrench[foot].publish(ws)
+
+    def republish_until_started(self) -> None:
+        if self.sim is not None and self.announced and not self.started:
+            self.next_auxiliary_s = -1.0  # every topic, for late subscribers
             self.publish_state()
 
-        # --- state out ---------------------------------------------------------------------
-        def publish_state(self) -> None:
-            sim, msgs = self.sim, self._msgs
-            t = sim.time_s
-            sec = int(t)
-            stamp = self._time_msg(sec=sec, nanosec=int(round((t - sec) * 1e9)))
-            if stamp.nanosec >= 1_000_000_000:
-                stamp = self._time_msg(sec=sec + 1, nanosec=stamp.nanosec - 1_000_000_000)
-            q, v = sim.state()
-            torques = sim.applied_torques()
-            # array('d') is taken as is by the message setters (no per-element checks)
-            state = msgs["state"]
-            state.header.stamp = stamp
-            state.joint_position = array.array("d", q[7:].tobytes())
-            state.joint_velocity = array.array("d", v[6:].tobytes())
-            state.joint_effort = array.array("d", torques.tobytes())
-            state.base_pose = array.array("d", q[:7].tobytes())
-            state.base_twist = array.array("d", v[:6].tobytes())
-            self.pub_state.publish(state)
-            # the controller takes robot_state only; the standard messages follow at
-            # auxiliary_period_s (every control period they would cost the loop ~0.3 ms)
-            if t < self.next_auxiliary_s - 1e-9:
+    # --- commands in ---------------------------------------------------------------------
+    def on_command(self, msg) -> None:
+        if self.sim is None:
+            return
+        try:
+            command = self.mapper.arrays(msg)
+        except CommandError as exc:
+            self.malformed += 1
+            self.get_logger().warning(f"ignored a malformed joint command (stamp {stamp_to_s(msg.header.stamp):.4f} s): {exc}")
+            return
+        stamp_s = stamp_to_s(msg.header.stamp)
+        if self.mode == "synchronized":
+            # half a step of slack: stamps are rounded to nanoseconds
+            slack = 0.5 * self.sim.model.opt.timestep
+            if stamp_s < self.sim.time_s - slack:
+                self.stale += 1
                 return
-            self.next_auxiliary_s = t + self.auxiliary_period_s
-            js = msgs["joints"]
-            js.header.stamp = stamp
-            js.position, js.velocity, js.effort = state.joint_position, state.joint_velocity, state.joint_effort
-            self.pub_joints.publish(js)
-            base = msgs["base"]
-            base.header.stamp = stamp
-            p, o = base.pose.pose.position, base.pose.pose.orientation
-            p.x, p.y, p.z = float(q[0]), float(q[1]), float(q[2])
-            o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
-            lin, ang = base.twist.twist.linear, base.twist.twist.angular
-            lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
-            ang.x, ang.y, ang.z = float(v[3]), float(v[4]), float(v[5])
-            self.pub_base.publish(base)
-            msgs["clock"].clock = stamp
-            self.pub_clock.publish(msgs["clock"])
-            wrenches = sim.foot_wrenches()
-            for foot in self._feet:
-                w, ws = wrenches[foot], msgs["wrench"][foot]
-                ws.header.stamp = stamp
-                f, tq = ws.wrench.force, ws.wrench.torque
-                f.x, f.y, f.z = float(w[0]), float(w[1]), float(w[2])
-                tq.x, tq.y, tq.z = float(w[3]), float(w[4]), float(w[5])
-                self.pub_wrench[foot].publish(ws)
-
-        def republish_until_started(self) -> None:
-            if self.sim is not None and self.announced and not self.started:
-                self.next_auxiliary_s = -1.0  # every topic, for late subscribers
-                self.publish_state()
-
-        # --- commands in ---------------------------------------------------------------------
-        def on_command(self, msg) -> None:
-            if self.sim is None:
-                return
-            try:
-                command = self.mapper.arrays(msg)
-            except CommandError as exc:
-                self.malformed += 1
-                self.get_logger().warning(f"ignored a malformed joint command (stamp {stamp_to_s(msg.header.stamp):.4f} s): {exc}")
-                return
-            stamp_s = stamp_to_s(msg.header.stamp)
-            if self.mode == "synchronized":
-                # half a step of slack: stamps are rounded to nanoseconds
-                slack = 0.5 * self.sim.model.opt.timestep
+            # commands for a later tick (a controller with a command latency sends ahead)
+            # are held until the simulation gets there; each one due steps one period
+            if stamp_s > self.sim.time_s + slack:
+                self.ahead.append((stamp_s, command))
+            else:
+                self.ahead.appendleft((stamp_s, command))  # due now: before any held for later
+            while self.ahead and self.ahead[0][0] <= self.sim.time_s + slack:
+                stamp_s, command = self.ahead.popleft()
                 if stamp_s < self.sim.time_s - slack:
                     self.stale += 1
-                    return
-                # commands for a later tick (a controller with a command latency sends ahead)
-                # are held until the simulation gets there; each one due steps one period
-                if stamp_s > self.sim.time_s + slack:
-                    self.ahead.append((stamp_s, command))
-                else:
-                    self.ahead.appendleft((stamp_s, command))  # due now: before any held for later
-                while self.ahead and self.ahead[0][0] <= self.sim.time_s + slack:
-                    stamp_s, command = self.ahead.popleft()
-                    if stamp_s < self.sim.time_s - slack:
-                        self.stale += 1
-                        continue
-                    self.sim.set_command(*command, checked=True)
-                    self.start_clock()
-                    self.advance(self.steps_per_period)
-            else:
+                    continue
                 self.sim.set_command(*command, checked=True)
-                if not self.started:
-                    self.start_clock()
-                    self.realtime_timer = self.create_timer(self.control_period_s, self.realtime_tick)
+                self.start_clock()
+                self.advance(self.steps_per_period)
+        else:
+            self.sim.set_command(*command, checked=True)
+            if not self.started:
+                self.start_clock()
+                self.realtime_timer = self.create_timer(self.control_period_s, self.realtime_tick)
 
-        # --- stepping ----------------------------------------------------------------------
-        def start_clock(self) -> None:
-            if self.started:
-                return
-            self.started = True
-            self.republish_timer.cancel()
-            now = time.perf_counter()
-            self.wall_start = self.window_wall = now
-            self.sim_start = self.window_sim = self.sim.time_s
-            self.get_logger().info("first command received: simulating")
+    # --- stepping ----------------------------------------------------------------------
+    def start_clock(self) -> None:
+        if self.started:
+            return
+        self.started = True
+        self.republish_timer.cancel()
+        now = time.perf_counter()
+        self.wall_start = self.window_wall = now
+        self.sim_start = self.window_sim = self.sim.time_s
+        self.get_logger().info("first command received: simulating")
 
-        def advance(self, n_steps: int) -> None:
-            if self.push_start_s >= 0:
-                self._update_push()
-            self.sim.step(n_steps)
-            self.publish_state()
-            if not self.fall_logged and self.sim.fallen():
-                self.fall_logged = True
-                q, _ = self.sim.state()
-                self.get_logger().warning(f"the robot fell at t = {self.sim.time_s:.3f} s (base height {q[2]:.3f} m)")
-            now = time.perf_counter()
-            if now - self.window_wall >= self.rtf_log_period_s:
-                rtf = (self.sim.time_s - self.window_sim) / (now - self.window_wall)
-                self.pub_rtf.publish(Float64(data=float(rtf)))
-                self.get_logger().info(f"t = {self.sim.time_s:.2f} s, real-time factor {rtf:.2f}")
-                self.window_wall, self.window_sim = now, self.sim.time_s
-            if self.duration_s > 0 and self.sim.time_s >= self.duration_s - 1e-9:
-                self.get_logger().info(f"simulated {self.sim.time_s:.3f} s (duration_s): stopping")
-                raise SystemExit(0)
+    def advance(self, n_steps: int) -> None:
+        if self.push_start_s >= 0:
+            self._update_push()
+        self.sim.step(n_steps)
+        self.publish_state()
+        if not self.fall_logged and self.sim.fallen():
+            self.fall_logged = True
+            q, _ = self.sim.state()
+            self.get_logger().warning(f"the robot fell at t = {self.sim.time_s:.3f} s (base height {q[2]:.3f} m)")
+        now = time.perf_counter()
+        if now - self.window_wall >= self.rtf_log_period_s:
+            rtf = (self.sim.time_s - self.window_sim) / (now - self.window_wall)
+            self.pub_rtf.publish(Float64(data=float(rtf)))
+            self.get_logger().info(f"t = {self.sim.time_s:.2f} s, real-time factor {rtf:.2f}")
+            self.window_wall, self.window_sim = now, self.sim.time_s
+        if self.duration_s > 0 and self.sim.time_s >= self.duration_s - 1e-9:
+            self.get_logger().info(f"simulated {self.sim.time_s:.3f} s (duration_s): stopping")
+            raise SystemExit(0)
 
-        def _update_push(self) -> None:
-            """Hold the push over [push_start_s, push_start_s + push_duration_s) of simulated time."""
-            t = self.sim.time_s
-            on = self.push_start_s - 1e-9 <= t < self.push_start_s + self.push_duration_s - 1e-9
-            if on != self.pushing:
-                self.pushing = on
-                self.sim.push_base(self.push_force_n if on else [0.0, 0.0, 0.0])
-                self.get_logger().info(f"t = {t:.3f} s: push {'of ' + str(self.push_force_n) + ' N on the base' if on else 'ends'}")
+    def _update_push(self) -> None:
+        """Hold the push over [push_start_s, push_start_s + push_duration_s) of simulated time."""
+        t = self.sim.time_s
+        on = self.push_start_s - 1e-9 <= t < self.push_start_s + self.push_duration_s - 1e-9
+        if on != self.pushing:
+            self.pushing = on
+            self.sim.push_base(self.push_force_n if on else [0.0, 0.0, 0.0])
+            self.get_logger().info(f"t = {t:.3f} s: push {'of ' + str(self.push_force_n) + ' N on the base' if on else 'ends'}")
 
-        def realtime_tick(self) -> None:
-            # steps owed to the wall clock, whole control periods; after a stall (e.g. the
-            # machine was busy) at most 10 periods are caught up at once
-            lag_s = (time.perf_counter() - self.wall_start) - (self.sim.time_s - self.sim_start)
-            periods = int(lag_s / self.control_period_s + 1e-9)
-            if periods >= 1:
-                self.advance(self.steps_per_period * min(periods, 10))
+    def realtime_tick(self) -> None:
+        # steps owed to the wall clock, whole control periods; after a stall (e.g. the
+        # machine was busy) at most 10 periods are caught up at once
+        lag_s = (time.perf_counter() - self.wall_start) - (self.sim.time_s - self.sim_start)
+        periods = int(lag_s / self.control_period_s + 1e-9)
+        if periods >= 1:
+            self.advance(self.steps_per_period * min(periods, 10))
 
-        def close(self) -> None:
-            if self.sim is None:
-                return
-            if self.started:
-                wall = time.perf_counter() - self.wall_start
-                sim_s = self.sim.time_s - self.sim_start
-                rtf = sim_s / wall if wall > 0 else float("nan")
-                text = (f"simulated {sim_s:.3f} s in {wall:.3f} s wall: real-time factor {rtf:.2f}"
-                        f" ({self.malformed} malformed, {self.stale} stale commands ignored)")
-            else:
-                text = "stopped before the first command"
-            if self.context.ok():
-                self.get_logger().info(text)
-            else:   # after SIGINT / SIGTERM the context is gone, and with it the logger's /rosout
-                print(f"[sim] {text}", file=sys.stderr, flush=True)
-
-    return SimNode()
+    def close(self) -> None:
+        if self.sim is None:
+            return
+        if self.started:
+            wall = time.perf_counter() - self.wall_start
+            sim_s = self.sim.time_s - self.sim_start
+            rtf = sim_s / wall if wall > 0 else float("nan")
+            text = (f"simulated {sim_s:.3f} s in {wall:.3f} s wall: real-time factor {rtf:.2f}"
+                    f" ({self.malformed} malformed, {self.stale} stale commands ignored)")
+        else:
+            text = "stopped before the first command"
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:   # after SIGINT / SIGTERM the context is gone, and with it the logger's /rosout
+            print(f"[sim] {text}", file=sys.stderr, flush=True)
 
 
-def main() -> None:
-    from lgrhp_core.ros_runtime import run_node
-
-    sys.exit(run_node(make_sim_node, lean=True))
+def main(args: list[str] | None = None) -> None:
+    sys.exit(run_node(SimNode, args, lean=True))

@@ -4,16 +4,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
 from ros_helpers import venv_script, wait_for
 
 
 def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
     import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     from lgrhp_core.talos import load_talos

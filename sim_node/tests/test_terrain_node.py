@@ -15,10 +15,10 @@ def test_late_subscriber_gets_latched_terrain(tmp_path):
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from lgrhp_core.ros_conversions import terrain_from_msg
-    from lgrhp_core.rosenv import DomainIdLease, ros_environment
     from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_msgs.msg import Terrain as TerrainMsg
+    from lgrhp_ros.conversions import terrain_from_msg
+    from lgrhp_ros.env import DomainIdLease, ros_environment
 
     with DomainIdLease() as lease:
         env = ros_environment(lease.domain_id, tmp_path / "logs")

@@ -107,3 +107,41 @@ controller:
   min_normal_force_n: 0.0
   swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing
   landing_depth_m: 0.01                # the swing aims this far into the landing surface (sure touch-down)
+
+# Each node's ROS parameters and their defaults: a node declares exactly these (override with
+# `--ros-args -p name:=value`). Times in seconds; "" = unset. The controller also takes the
+# timing of controller.loop and controller.command_latency_periods as parameters, the simulator
+# the control period of controller.control_period_s.
+nodes:
+  terrain: {terrain_file: "", family: CS1, seed: 0, num_steps: 0}   # num_steps 0: the family's
+  planner:
+    method: lgrhp                      # lgrhp | baseline
+    prediction_steps: 1                # the baseline's PH length
+    loop: closed                       # closed: plan each step start; open: chain plans (no robot)
+    sim_mode: synchronized             # synchronized: compute time is charged as simulated time; realtime
+    online: true                       # enforce each cycle's budget
+    max_cycles: 0                      # open loop: 0 = the terrain's episode steps
+    eps: -1.0                          # LG-RHP's objective tolerance; < 0: planner.lgrhp_eps of the family
+    oracle_timeout_s: 10.0             # open loop: give up waiting for an objective
+    exit_when_done: false              # open loop: exit after the episode
+    wait_for_subscribers_s: 0.0        # wait this long for the recorder (and the oracle) before planning
+  oracle: {checkpoint: "", checkpoint_dir: ""}   # "" = the committed oracle of the terrain's family
+  controller:
+    mode: synchronized                 # synchronized | realtime
+    expected_cycles: 0                 # steps to walk (0: hold the start posture)
+    final_stand_s: 1.0                 # stand this long after the last step
+    tracking_error_period_s: 0.01
+    wait_for_planner_s: 120.0          # give up when no planner listens by then
+  sim:
+    mode: synchronized                 # synchronized: one control period per command; realtime
+    duration_s: 0.0                    # 0: run until stopped
+    terrain_file: ""                   # "": wait for /lgrhp/terrain
+    rtf_log_period_s: 5.0
+    auxiliary_period_s: 0.02           # joint states, base state, wrenches, clock for viewers
+    republish_period_s: 0.5            # synchronized: resend the last state when no command came
+    wait_for_recorder_s: 0.0
+    push_force_n: [0.0, 0.0, 0.0]      # a push on the base [N, world frame] ...
+    push_start_s: -1.0                 # ... from this simulated time (< 0: none) ...
+    push_duration_s: 0.1               # ... for this long
+  recorder: {output_dir: bags, bag_name: "", discovery_period_s: 0.5, flush_period_s: 1.0, chunk_size_bytes: 262144}
+  bag_player: {bag: "", rate: 1.0, topics: [""], start_delay_s: 1.0}

@@ -7,7 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lgrhp_cli.graph import launch, new_run_name, repo_root, ros_arg_list, ros_args
+from lgrhp_core.methods import LGRHP, PLANNER_METHODS
+from lgrhp_ros.launch import launch, new_run_name, repo_root, ros_arg_list, ros_args
 
 
 def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dict[str, str], int]:
@@ -34,7 +35,7 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
         "terrain": f"lgrhp-terrain {ros_args({**source, **({} if args.no_sim else sim_time)})}",
         "planner": f"lgrhp-planner {ros_args(planner)}",
     }
-    if args.method == "lgrhp":
+    if args.method == LGRHP:
         nodes["oracle"] = f"lgrhp-oracle {ros_args({} if args.no_sim else sim_time)}"
     if not args.no_sim:
         sim = {"mode": args.sim_mode, "wait_for_recorder_s": 20.0}
@@ -49,9 +50,9 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
 def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code: int) -> list[str]:
     """Why the run failed (empty: it succeeded): a node failed, the robot fell, the episode
     did not walk (or, with --no-sim, plan) every step (not asked of a run that --duration stopped)."""
-    from lgrhp_bags.analysis import cycle_reports, tracking_summary
     from lgrhp_bags.reader import BagError
     from lgrhp_core.cycle import FAILED
+    from lgrhp_offline.analysis import cycle_reports, tracking_summary
 
     problems = []
     if launcher_code != 0:
@@ -78,20 +79,20 @@ def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from lgrhp_bags.analysis import cycle_reports, format_loop, format_tracking, loop_summary, report_summary, tracking_summary
     from lgrhp_bags.reader import BagError, bag_info
     from lgrhp_core.terrain import TerrainError
+    from lgrhp_offline.analysis import cycle_reports, format_loop, format_tracking, loop_summary, report_summary, tracking_summary
 
     root = repo_root()
     name = args.name or new_run_name()
     bag_dir = (root / "bags" / "runs") if args.output_dir is None else Path(args.output_dir)
     run_dir = Path(args.run_dir) if args.run_dir else root / "build" / "runs" / name
-    if args.method == "lgrhp":
-        from lgrhp_oracle.train import CHECKPOINT_DIR
+    if args.method == LGRHP:
+        from lgrhp_oracle.model import checkpoint_for_terrain
 
-        family = "CS2" if args.family == "CS2" else "CS1"
-        if not (CHECKPOINT_DIR / f"oracle_{family}.pt").exists():
-            print(f"lgrhp run: no oracle checkpoint {CHECKPOINT_DIR / f'oracle_{family}.pt'} (./lgrhp train)", file=sys.stderr)
+        checkpoint = checkpoint_for_terrain(args.family)
+        if not checkpoint.exists():
+            print(f"lgrhp run: no oracle checkpoint {checkpoint} (./lgrhp train)", file=sys.stderr)
             return 2
     try:
         nodes, cycles = graph_nodes(args, name, bag_dir)
@@ -118,11 +119,20 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_test(args: argparse.Namespace) -> int:
+    """The lint (ruff, configured in ruff.toml), then pytest; fails when either fails. With
+    pytest arguments (a subset of the tests) the lint is skipped."""
     root = repo_root()
+    lint = 0
+    if not args.pytest_args:
+        lint = subprocess.call([str(Path(sys.prefix) / "bin" / "ruff"), "check", "--no-cache", "."], cwd=root)
+        print(f"lint (ruff): {'passed' if lint == 0 else 'FAILED'}", flush=True)
     # -P: do not put the repository root on sys.path, where the package folders (e.g.
     # lgrhp_core/) would shadow the installed packages as namespace packages
     cmd = [sys.executable, "-P", "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root), *args.pytest_args]
-    return subprocess.call(cmd, cwd=root)
+    tests = subprocess.call(cmd, cwd=root)
+    if lint:
+        print("lint (ruff) FAILED: see above (ruff check --fix fixes the import order)", flush=True)
+    return tests or lint
 
 
 def cmd_setup(args: argparse.Namespace) -> int:
@@ -141,7 +151,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
         if args.bag_command == "play":
             return _bag_play(args)
         if args.bag_command == "report":
-            from lgrhp_bags.analysis import bag_report
+            from lgrhp_offline.analysis import bag_report
 
             out = Path(args.out) if args.out else Path(args.bag).with_name(Path(args.bag).name + "_report")
             print(bag_report(args.bag, out))
@@ -155,7 +165,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
 
 def _bag_play(args: argparse.Namespace) -> int:
     """Runs the player node (lgrhp-bag-player) on loopback DDS in the chosen domain."""
-    from lgrhp_core.rosenv import ros_environment
+    from lgrhp_ros.env import ros_environment
 
     domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
     log_dir = Path(os.environ.get("ROS_LOG_DIR", repo_root() / "build" / "ros_logs"))
@@ -169,38 +179,48 @@ def _bag_play(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "planner":
-        from lgrhp_planner.bench import main as bench_main
+        from lgrhp_offline.bench_planner import main as bench_main
 
         return bench_main(args.bench_args)
     if args.what == "closed-loop":
-        from lgrhp_controller.bench import main as closed_loop_main
+        from lgrhp_offline.bench_closed_loop import main as closed_loop_main
 
         return closed_loop_main(args.bench_args)
+    if args.what == "sim":
+        from lgrhp_offline.bench_sim import main as sim_main
+
+        return sim_main(args.bench_args)
     return 2
 
 
 def cmd_datagen(args: argparse.Namespace) -> int:
-    from lgrhp_oracle.datagen import main as datagen_main
+    from lgrhp_offline.datagen import main as datagen_main
 
     return datagen_main(args.datagen_args)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from lgrhp_oracle.train import main as train_main
+    from lgrhp_offline.train import main as train_main
 
     return train_main(args.train_args)
 
 
 def cmd_incremental(args: argparse.Namespace) -> int:
-    from lgrhp_oracle.incremental import main as incremental_main
+    from lgrhp_offline.incremental import main as incremental_main
 
     return incremental_main(args.incremental_args)
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from lgrhp_oracle.evaluate import main as evaluate_main
+    from lgrhp_offline.evaluate import main as evaluate_main
 
     return evaluate_main(args.evaluate_args)
+
+
+def cmd_results(args: argparse.Namespace) -> int:
+    from lgrhp_offline.results import main as results_main
+
+    return results_main(args.results_args)
 
 
 def cmd_polytopes(args: argparse.Namespace) -> int:
@@ -219,12 +239,13 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--terrain", help="terrain JSON file (default: a generated one)")
     run.add_argument("--family", default="CS1", choices=["flat", "CS1", "CS2"], help="generated terrain family")
     run.add_argument("--seed", type=int, default=0, help="generated terrain seed")
-    run.add_argument("--method", default="lgrhp", choices=["baseline", "lgrhp"], help="planner method")
+    run.add_argument("--method", default=LGRHP, choices=PLANNER_METHODS, help="planner method")
     run.add_argument("--prediction-steps", type=int, default=1, help="baseline prediction horizon [steps]")
     run.add_argument("--cycles", type=int, default=10, help="steps to plan and walk (0 = every step of the terrain)")
     run.add_argument("--sim-mode", default="synchronized", choices=["synchronized", "realtime"], help="simulator mode")
     run.add_argument("--no-sim", action="store_true", help="plan only (no simulator or controller)")
-    run.add_argument("--duration", type=float, default=None, help="[s] stop the graph after this long (default: when the walk is done)")
+    run.add_argument("--duration", type=float, default=None,
+                     help="[s] stop the graph after this long (default: when the walk is done)")
     run.add_argument("--push-at", type=float, default=None, help="[s] push the robot's base at this simulated time")
     run.add_argument("--push-force", type=float, nargs=3, default=[0.0, 150.0, 0.0], metavar=("FX", "FY", "FZ"),
                      help="[N] the push's force, world axes (default 0 150 0)")
@@ -255,8 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     play.add_argument("--start-delay", type=float, default=1.0, help="[s] wait for subscribers before playing")
     bag.set_defaults(func=cmd_bag)
 
-    bench = sub.add_parser("bench", help="benchmarks (print tables, write results under <package>/benchmarks/)", add_help=False)
-    bench.add_argument("what", choices=["planner", "closed-loop"], help="which benchmark; its own options follow (--help)")
+    bench = sub.add_parser("bench", help="benchmarks (print tables, write results under benchmarks/)", add_help=False)
+    bench.add_argument("what", choices=["planner", "closed-loop", "sim"], help="which benchmark; its own options follow (--help)")
     bench.set_defaults(func=cmd_bench, bench_args=[])
 
     datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)", add_help=False)
@@ -269,6 +290,8 @@ def main(argv: list[str] | None = None) -> int:
     incremental.set_defaults(func=cmd_incremental, incremental_args=[])
     evaluate = sub.add_parser("evaluate", help="LG-RHP against the baseline on held-out terrains", add_help=False)
     evaluate.set_defaults(func=cmd_evaluate, evaluate_args=[])
+    results = sub.add_parser("results", help="rebuild docs/results.md from the committed tables", add_help=False)
+    results.set_defaults(func=cmd_results, results_args=[])
 
     poly = sub.add_parser("polytopes", help="regenerate the CoM kinematic polytopes from the Talos model")
     poly.add_argument("--samples", type=int, default=20000)
@@ -278,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     # options after a pass-through command (test, bench, datagen) belong to that command
     args, extra = parser.parse_known_args(argv)
     passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
-                   "incremental": "incremental_args", "evaluate": "evaluate_args"}.get(args.command)
+                   "incremental": "incremental_args", "evaluate": "evaluate_args",
+                   "results": "results_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -8,7 +8,7 @@ import pytest
 
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport
 from lgrhp_core.terrain_gen import cycle_start_surfaces, episode_window, generate_terrain
-from lgrhp_oracle.evaluate import consecutive_online, mean_ci95, summarize
+from lgrhp_offline.evaluate import consecutive_online, mean_ci95, summarize
 from lgrhp_planner.rhp import Episode, initial_start
 
 
@@ -65,8 +65,8 @@ def test_tiny_incremental_run(tmp_path):
     """Iteration 0 on two CS2 training terrains: rollouts recorded, a Table VI row written."""
     import shutil
 
-    from lgrhp_oracle.incremental import main
-    from lgrhp_oracle.train import CHECKPOINT_DIR
+    from lgrhp_offline.incremental import main
+    from lgrhp_offline.train import CHECKPOINT_DIR
 
     ckpt = tmp_path / "checkpoints"
     ckpt.mkdir()
@@ -86,7 +86,7 @@ def test_tiny_evaluation_run(tmp_path):
     """Two held-out CS1 terrains, two cycles each, on two workers: every table and file written."""
     import csv
 
-    from lgrhp_oracle.evaluate import main
+    from lgrhp_offline.evaluate import main
 
     assert main(["--families", "CS1", "--limit", "2", "--max-cycles", "2", "--workers", "2", "--out", str(tmp_path)]) == 0
     results = json.loads((tmp_path / "results.json").read_text())["results"]
@@ -103,7 +103,7 @@ def test_tiny_evaluation_run(tmp_path):
     for name in ("tables.md", "cycles.csv", "compute_vs_budget.png", "success_rates.png"):
         assert (tmp_path / name).stat().st_size > 0
     # LG-RHP again, alone, merged: the baseline's rows are kept, LG-RHP's replaced (not doubled)
-    assert main(["--families", "CS1", "--limit", "2", "--max-cycles", "2", "--methods", "LG-RHP", "--merge",
+    assert main(["--families", "CS1", "--limit", "2", "--max-cycles", "2", "--methods", "lgrhp", "--merge",
                  "--out", str(tmp_path)]) == 0
     merged = json.loads((tmp_path / "results.json").read_text())["results"]
     assert merged["CS1/baseline 1-step PH"] == results["CS1/baseline 1-step PH"]
@@ -113,7 +113,7 @@ def test_tiny_evaluation_run(tmp_path):
 
 
 def test_rates_on_the_episodes_the_ground_truth_walks():
-    from lgrhp_oracle.evaluate import GROUND_TRUTH, add_walkable_rates, format_tables
+    from lgrhp_offline.evaluate import GROUND_TRUTH, add_walkable_rates, format_tables
 
     outcomes = {"LG-RHP": ["success", "fail", "timeout", "fail"], GROUND_TRUTH: ["timeout", "timeout", "fail", "fail"]}
     rows = [{"family": "CS2", "terrain": f"CS2_{i:05d}", "method": m, "outcome": o}
@@ -134,7 +134,7 @@ def test_rates_on_the_episodes_the_ground_truth_walks():
 
 def test_episodes_counted_by_the_large_slopes_downhill_direction():
     from lgrhp_core.terrain_gen import downhill_direction, large_slope_cycle
-    from lgrhp_oracle.evaluate import add_large_slope_columns, format_tables, success_by_downhill
+    from lgrhp_offline.evaluate import add_large_slope_columns, format_tables, success_by_downhill
 
     terrains = [generate_terrain("CS2", s) for s in (4, 9, 14)] + [generate_terrain("CS1", 4)]
     rows = [{"family": t.family, "terrain": t.name, "method": "LG-RHP", "outcome": o}

@@ -15,7 +15,7 @@ deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, t
 real-time factor; next to it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the
 same terrain (``oracle_node/data/evaluation/cycles.csv``).
 
-Results: ``controller_node/benchmarks/closed_loop.{md,json}``. Each finished run is stored at
+Results: ``benchmarks/closed_loop.{md,json}``. Each finished run is stored at
 once, so an interrupted benchmark resumes where it stopped (``--fresh`` starts over). Run it on
 an otherwise idle machine: the real-time factor and the compute times are timings.
 """
@@ -30,17 +30,23 @@ import sys
 import tempfile
 from pathlib import Path
 
-OUT_DIR = Path(__file__).resolve().parents[1] / "benchmarks"
-EVALUATION_DIR = Path(__file__).resolve().parents[2] / "oracle_node" / "data" / "evaluation"
+from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
+from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
+from lgrhp_offline.paths import EVALUATION_DIR
+from lgrhp_offline.results import publish
+
 CS1_HELD_OUT = [4, 9, 14, 19, 24, 29, 34, 39]
-PREDICTION_STEPS = {"CS1": 1, "CS2": 2}   # the paper's baselines
-OFFLINE_METHOD = {("lgrhp", "CS1"): "LG-RHP", ("lgrhp", "CS2"): "LG-RHP",
-                  ("baseline", "CS1"): "baseline 1-step PH", ("baseline", "CS2"): "baseline 2-step PH"}
+
+
+def offline_method(method: str, family: str) -> str:
+    """The evaluation's name of a method on a family (the paper's baseline per family)."""
+    return display_name(method, paper_baseline_steps(family))
 
 
 def sim_rtf(log: Path) -> float:
     """The whole-run real-time factor from the simulator's log."""
-    found = re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text()) if log.exists() else []
+    found = (re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text())
+             if log.exists() else [])
     return float(found[-1]) if found else float("nan")
 
 
@@ -67,8 +73,8 @@ def walkable_cs2_seeds(path: Path = EVALUATION_DIR / "episodes.csv") -> list[int
 
 
 def stand(seconds: float, work: Path) -> dict:
-    from lgrhp_cli.graph import launch
     from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_ros.launch import launch
 
     terrain = work / "flat.json"
     generate_terrain("flat", 0).save(terrain)
@@ -81,12 +87,12 @@ def stand(seconds: float, work: Path) -> dict:
 
 def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     """One ./lgrhp run of the whole episode, summarised from its bag."""
-    from lgrhp_bags.analysis import loop_summary, tracking_summary
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
+    from lgrhp_offline.analysis import loop_summary, tracking_summary
 
     name = f"{family}_{seed:05d}_{method}_{mode}"
     cmd = [sys.executable, "-P", "-m", "lgrhp_cli", "run", "--family", family, "--seed", str(seed), "--cycles", "0",
-           "--method", method, "--prediction-steps", str(PREDICTION_STEPS[family]), "--sim-mode", mode,
+           "--method", method, "--prediction-steps", str(paper_baseline_steps(family)), "--sim-mode", mode,
            "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     bag = work / "bags" / name
@@ -129,7 +135,7 @@ def table(rows: list[dict], offline: dict) -> str:
             lines.append(f"| stand (sim + controller) | - | synchronized | {r['exit']} | - | - | - | - | - | - | - | - | "
                          f"{r['real_time_factor']:.2f} | - |")
             continue
-        on, n = offline.get((r["terrain"], OFFLINE_METHOD[(r["method"], r["family"])]), (0, 0))
+        on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
@@ -150,7 +156,7 @@ def totals(rows: list[dict], offline: dict) -> str:
             groups.setdefault((r["family"], r["method"], r["mode"]), []).append(r)
     for (family, method, mode), rs in sorted(groups.items()):
         on, n = sum(r["on_time"] for r in rs), sum(r["cycles"] for r in rs)
-        off = [offline.get((r["terrain"], OFFLINE_METHOD[(method, family)]), (0, 0)) for r in rs]
+        off = [offline.get((r["terrain"], offline_method(method, family)), (0, 0)) for r in rs]
         off_on, off_n = sum(a for a, _ in off), sum(b for _, b in off)
         walked = sum(r["steps_walked"] >= r["episode_steps"] and not r["fell"] for r in rs)
         lines.append(f"| {family} | {method} | {mode} | {len(rs)} | {_pct(on, n)} ({on}/{n}) | {_pct(off_on, off_n)} | "
@@ -167,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cs1-seeds", type=int, nargs="*", default=CS1_HELD_OUT)
     parser.add_argument("--cs2", type=int, default=10, help="the first N held-out CS2 terrains the ground truth walks")
     parser.add_argument("--cs2-seeds", type=int, nargs="*", help="these CS2 seeds instead")
-    parser.add_argument("--methods", nargs="+", default=["lgrhp", "baseline"], choices=["lgrhp", "baseline"])
+    parser.add_argument("--methods", nargs="+", default=list(PLANNER_METHODS), choices=PLANNER_METHODS)
     parser.add_argument("--modes", nargs="+", default=["synchronized", "realtime"], choices=["synchronized", "realtime"])
     parser.add_argument("--out", type=Path, default=OUT_DIR)
     parser.add_argument("--fresh", action="store_true", help="forget the stored runs and start over")
@@ -196,4 +202,5 @@ def main(argv: list[str] | None = None) -> int:
             f"## Runs\n\n{table(rows, offline)}\n")
     print(text)
     (args.out / "closed_loop.md").write_text(text)
+    publish("closed-loop", text, f"./lgrhp bench closed-loop {' '.join(argv or [])}".strip(), args.out)
     return 0

@@ -6,7 +6,8 @@ import json
 import numpy as np
 
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_oracle.datagen import NEXT_SURFACES, is_test_seed, main
+from lgrhp_offline.datagen import is_test_seed, main
+from lgrhp_oracle.features import NEXT_SURFACES
 
 
 def test_tiny_datagen_run_and_resume(tmp_path):

@@ -8,7 +8,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lgrhp_core.rosenv import DomainIdLease, ros_environment
+from lgrhp_ros.env import DomainIdLease, ros_environment
 
 
 def repo_root() -> Path:

@@ -29,10 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lgrhp_oracle.datagen import DATA_DIR, episode_samples, is_test_seed, shard_starts, write_shard
-from lgrhp_oracle.train import CHECKPOINT_DIR
+from lgrhp_offline.datagen import DATA_DIR, episode_samples, write_shard
+from lgrhp_offline.paths import INCREMENTAL_DIR
+from lgrhp_offline.results import publish
+from lgrhp_offline.rollouts import training_seeds, window_rollout
+from lgrhp_oracle.model import CHECKPOINT_DIR, checkpoint_path
 
-INCREMENTAL_DIR = Path(__file__).resolve().parents[1] / "data" / "incremental"
 BACK_ON_TRACK_POS_M = 0.02
 BACK_ON_TRACK_VEL_MPS = 0.05
 MAX_RECOVERY_CYCLES = 5
@@ -75,39 +77,6 @@ def recovery_episode(terrain, start, ground_truth: dict, loop):
     return episode
 
 
-def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path, whole_window: bool = False):
-    """LG-RHP with the oracle ``checkpoint``, offline, on a training terrain's episode window from
-    the ground truth's start, as far as the ground truth itself got (``whole_window``: to the
-    window's end, as the evaluation walks it).
-    Returns (terrain, ground-truth starts {cycle: CycleStart}, summary dict, Episode or None
-    when the ground truth never reached the window)."""
-    import casadi  # noqa: F401 - first in the worker, as in datagen
-    import torch
-
-    from lgrhp_core.terrain_gen import episode_window, generate_terrain
-    from lgrhp_oracle.model import load_oracle
-    from lgrhp_oracle.predict import oracle_provider
-    from lgrhp_planner.rhp import RhpLoop
-    from lgrhp_planner.to.formulation import lgrhp
-
-    torch.set_num_threads(1)
-    terrain = generate_terrain(family, seed)
-    ground_truth = shard_starts(terrain, Path(data_dir) / family / f"shard_{seed:05d}.npz")
-    first, count = episode_window(terrain)
-    summary = {"family": family, "seed": seed, "window": [first, count]}
-    if first not in ground_truth:
-        summary.update(skipped=f"the ground truth never reached cycle {first}")
-        return terrain, ground_truth, summary, None
-    last = first + count if whole_window else min(first + count, max(ground_truth) + 1)  # where the ground truth stopped
-    oracle = load_oracle(Path(checkpoint), family=family)
-    to = lgrhp().built()
-    episode = RhpLoop(to.form, oracle_provider(oracle, terrain), online=False, compiled=to).run_episode(
-        terrain, max_cycles=last, start=ground_truth[first])
-    summary.update(success=not episode.failed, cycles=len(episode.reports), stop_reason=episode.stop_reason,
-                   ground_truth_walks=first + count - 1 in ground_truth)
-    return terrain, ground_truth, summary, episode
-
-
 def rollout_and_recover(task: RolloutTask) -> dict:
     """One training terrain: the LG-RHP rollout and, if it failed, its recovery cycles."""
     from lgrhp_planner.rhp import RhpLoop
@@ -147,40 +116,10 @@ def _finish(task: RolloutTask, summary: dict, cols: dict | None) -> dict:
     return summary
 
 
-def _validation_window(task: tuple) -> dict:
-    family, seed, checkpoint, data_dir = task
-    return window_rollout(family, seed, Path(checkpoint), Path(data_dir), whole_window=True)[2]
-
-
-def validation_episodes(checkpoint: Path, family: str, data_dir: Path, workers: int) -> dict:
-    """The oracle's LG-RHP episodes on the validation terrains (training seeds held out by
-    :func:`lgrhp_oracle.train.is_validation_seed`), each walked to the end of its window as the
-    evaluation does: {"episodes", "succeeded", "ground_truth_walks"}."""
-    from tqdm import tqdm
-
-    from lgrhp_oracle.executors import LocalPoolExecutor
-    from lgrhp_oracle.train import is_validation_seed
-
-    tasks = [(family, s, str(checkpoint), str(data_dir)) for s in training_seeds(data_dir, family) if is_validation_seed(s)]
-    rolled = []
-    with tqdm(total=len(tasks), desc=f"{family} validation episodes", unit="terrain") as bar:
-        for summary in LocalPoolExecutor(workers, spawn=True).map_unordered(_validation_window, tasks):
-            if "success" in summary:
-                rolled.append(summary)
-            bar.update(1)
-    return {"episodes": len(rolled), "succeeded": sum(r["success"] for r in rolled),
-            "ground_truth_walks": sum(r["ground_truth_walks"] for r in rolled)}
-
-
-def training_seeds(data_dir: Path, family: str) -> list[int]:
-    return sorted(int(p.stem.split("_")[1]) for p in (Path(data_dir) / family).glob("shard_*.npz")
-                  if not is_test_seed(int(p.stem.split("_")[1])))
-
-
 def train_iteration(family: str, data_dir: Path, family_dir: Path, iteration: int, epochs: int) -> Path:
     """Oracle ``iteration`` from the ground truth plus the recoveries of iterations < it."""
+    from lgrhp_offline.train import load_samples, samples_from_shards, train
     from lgrhp_oracle.model import manifest_hash
-    from lgrhp_oracle.train import load_samples, samples_from_shards, train
 
     it_dir = family_dir / f"iter_{iteration:02d}"
     ckpt = it_dir / "oracle.pt"
@@ -206,7 +145,7 @@ def train_iteration(family: str, data_dir: Path, family_dir: Path, iteration: in
 def run_iteration(family: str, data_dir: Path, it_dir: Path, workers: int, limit: int = 0) -> dict:
     from tqdm import tqdm
 
-    from lgrhp_oracle.executors import LocalPoolExecutor
+    from lgrhp_offline.executors import LocalPoolExecutor
 
     seeds = training_seeds(data_dir, family)
     seeds = seeds[:limit] if limit else seeds
@@ -236,6 +175,7 @@ def write_table(family_dir: Path, rows: list[dict]) -> str:
               f"{r['recovery_samples']} |" for r in rows]
     table = "\n".join(lines)
     (family_dir / "table_vi.md").write_text(table + "\n")
+    publish(f"incremental-{family_dir.name}", table, f"./lgrhp incremental --families {family_dir.name}", family_dir)
     (family_dir / "table_vi.json").write_text(json.dumps(rows, indent=1) + "\n")
     fig, ax = plt.subplots(figsize=(5, 3))
     ax.plot([r["iteration"] for r in rows], [100 * r["success_rate"] for r in rows], "o-")
@@ -267,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
         first = family_dir / "iter_00" / "oracle.pt"
         if not first.exists():
             first.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy(args.checkpoints / f"oracle_{family}.pt", first)
+            shutil.copy(checkpoint_path(family, args.checkpoints), first)
         rows: list[dict] = []
         for iteration in range(args.iterations + 1):
             it_dir = family_dir / f"iter_{iteration:02d}"
@@ -282,11 +222,11 @@ def main(argv: list[str] | None = None) -> int:
         best = max(rows, key=lambda r: r["success_rate"])
         chosen = family_dir / f"iter_{best['iteration']:02d}" / "oracle.pt"
         if best["iteration"] > 0:
-            shutil.copy(chosen, args.checkpoints / f"oracle_{family}.pt")
+            shutil.copy(chosen, checkpoint_path(family, args.checkpoints))
             from lgrhp_oracle.model import load_oracle
 
             meta = load_oracle(chosen).metadata
-            (args.checkpoints / f"oracle_{family}.json").write_text(json.dumps(meta, indent=1) + "\n")
+            checkpoint_path(family, args.checkpoints, ".json").write_text(json.dumps(meta, indent=1) + "\n")
         print(f"{family}: best iteration {best['iteration']} ({100 * best['success_rate']:.1f}% of training episodes); "
-              f"oracle: {args.checkpoints / f'oracle_{family}.pt'}")
+              f"oracle: {checkpoint_path(family, args.checkpoints)}")
     return 0

@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lgrhp_oracle.datagen import main as datagen_main
+from lgrhp_offline.datagen import main as datagen_main
+from lgrhp_offline.train import load_samples, train
 from lgrhp_oracle.model import CheckpointError, load_oracle
-from lgrhp_oracle.train import load_samples, train
 
 
 def test_tiny_end_to_end(tmp_path):
@@ -41,8 +41,8 @@ def test_several_seeds_keep_the_one_that_walks_the_most_validation_episodes(tmp_
     import json
     import shutil
 
-    from lgrhp_oracle.datagen import DATA_DIR
-    from lgrhp_oracle.train import main
+    from lgrhp_offline.datagen import DATA_DIR
+    from lgrhp_offline.train import main
 
     data = tmp_path / "data"
     (data / "CS2").mkdir(parents=True)

@@ -9,7 +9,7 @@
 2. Solvers. The LG-RHP TO of the first CS1 cycles solved by each candidate CasADi solver, each
    in a child process with a time cap.
 
-Results are appended per terrain to ``planner_node/benchmarks/planner_bench.jsonl`` (so a run
+Results are appended per terrain to ``benchmarks/planner_bench.jsonl`` (so a run
 resumes where it stopped), then summarised in ``planner_bench.md`` and ``planner_bench.png``.
 """
 from __future__ import annotations
@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-OUT_DIR = Path(__file__).resolve().parents[1] / "benchmarks"
+from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
+from lgrhp_offline.results import publish
+
 METHODS = ["baseline_ph1", "baseline_ph2", "baseline_ph3", "lgrhp_perfect"]
 
 
@@ -122,9 +124,13 @@ def _solver_child(queue, name: str, plugin: str, options: dict, cycles: int) -> 
 
 
 SOLVERS = {
-    "ipopt/mumps (AMD ordering)": ("ipopt", {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive", "mumps_pivot_order": 0}}),
-    "ipopt/mumps (default ordering)": ("ipopt", {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive"}}),
-    "ipopt/spral": ("ipopt", {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive", "linear_solver": "spral"}}),
+    "ipopt/mumps (AMD ordering)": ("ipopt", {"print_time": False,
+                                            "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
+                                                      "mumps_pivot_order": 0}}),
+    "ipopt/mumps (default ordering)": ("ipopt", {"print_time": False,
+                                                "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive"}}),
+    "ipopt/spral": ("ipopt", {"print_time": False,
+                              "ipopt": {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive", "linear_solver": "spral"}}),
     "sqpmethod/qrqp": ("sqpmethod", {"print_time": False, "print_header": False, "print_iteration": False, "qpsol": "qrqp",
                                      "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False}}),
     "sqpmethod/osqp": ("sqpmethod", {"print_time": False, "print_header": False, "print_iteration": False, "qpsol": "osqp",
@@ -167,7 +173,8 @@ def bench_solvers(cycles: int, cap_s: float) -> list[dict]:
 
 
 def method_table(rows: list[dict]) -> str:
-    lines = ["| family | method | cycles | ONLINE | TIMEOUT | FAILED | median solve [s] | p90 [s] | max [s] | median solve / budget | p90 / budget | max / budget |",
+    lines = ["| family | method | cycles | ONLINE | TIMEOUT | FAILED | median solve [s] | p90 [s] | max [s] | "
+             "median solve / budget | p90 / budget | max / budget |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for family in ("CS1", "CS2"):
         for method in METHODS:
@@ -184,7 +191,8 @@ def method_table(rows: list[dict]) -> str:
 
 
 def solver_table(rows: list[dict]) -> str:
-    lines = ["| solver | cycles converged | median time [s] | max time [s] | median iterations | note |", "| --- | --- | --- | --- | --- | --- |"]
+    lines = ["| solver | cycles converged | median time [s] | max time [s] | median iterations | note |",
+             "| --- | --- | --- | --- | --- | --- |"]
     for name in SOLVERS:
         sel = [r for r in rows if r["solver"] == name]
         ok = [r for r in sel if r.get("success")]
@@ -257,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
             terrain_rows = bench_terrain(family, seed, args.cycles, compiled)
             rows.extend(terrain_rows)
             with raw.open("a") as f:
-                f.write(json.dumps({"kind": "terrain", "family": family, "seed": seed, "rows": terrain_rows, "sizes": sizes}) + "\n")
+                f.write(json.dumps({"kind": "terrain", "family": family, "seed": seed, "rows": terrain_rows,
+                                    "sizes": sizes}) + "\n")
     solver_rows = []
     solver_file = args.out / "solver_bench.json"
     if args.solver_cycles > 0:
@@ -272,10 +281,13 @@ def main(argv: list[str] | None = None) -> int:
         last = json.loads(raw.read_text().splitlines()[-1])
         sizes_line = "TO sizes (variables, constraints): " + ", ".join(f"{k} {v[0]}/{v[1]}" for k, v in last["sizes"].items())
     text = "\n\n".join(filter(None, [
-        "# Planner benchmark", f"Regenerate: `./lgrhp bench planner` (resumes; `--fresh` to redo). {time.strftime('%Y-%m-%d')}, this machine (2 cores).",
+        "# Planner benchmark",
+        f"Regenerate: `./lgrhp bench planner` (resumes; `--fresh` to redo). {time.strftime('%Y-%m-%d')}, this machine (2 cores).",
         sizes_line, "## Methods side by side (cycle-wise, from the 3-step baseline's ground-truth states)", method_table(rows),
-        "## Solvers on the LG-RHP TO (perfect objective, CS1 seed 0)" if solver_rows else "", solver_table(solver_rows) if solver_rows else ""]))
+        "## Solvers on the LG-RHP TO (perfect objective, CS1 seed 0)" if solver_rows else "",
+        solver_table(solver_rows) if solver_rows else ""]))
     (args.out / "planner_bench.md").write_text(text + "\n")
+    publish("planner", text, "./lgrhp bench planner", args.out)
     plot(rows, args.out / "planner_bench.png")
     print(text)
     return 0

@@ -2,7 +2,7 @@
 
 Samples from the data set's shards become (features, targets) in the contact-foot frame;
 each sample is used with its left/right mirror image; a fixed split by terrain seed
-(:func:`is_validation_seed`) gives training and validation sets; Adam on the MSE of the
+(:func:`lgrhp_offline.datagen.is_validation_seed`) gives training and validation sets; Adam on the MSE of the
 normalised outputs with early stopping on the validation loss; the best network is saved
 with its metadata (:mod:`lgrhp_oracle.model`).
 
@@ -19,11 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lgrhp_oracle.datagen import DATA_DIR
+from lgrhp_offline.datagen import DATA_DIR, is_validation_seed
 from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, mirrored_sample, output_targets
-from lgrhp_oracle.model import Oracle, make_network, manifest_hash
-
-CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
+from lgrhp_oracle.model import CHECKPOINT_DIR, Oracle, checkpoint_path, make_network, manifest_hash
 
 
 def load_samples(data_dir: Path, family: str, mirror: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -51,12 +49,6 @@ def samples_from_shards(shards: list[Path], mirror: bool = True) -> tuple[np.nda
                 ys.append(output_targets(*variant))
                 seeds.append(seed)
     return np.array(xs), np.array(ys), np.array(seeds)
-
-
-def is_validation_seed(seed: int) -> bool:
-    """The terrains held out for validation (early stopping): one in eight training seeds, fixed
-    by seed so that a data set grown by more seeds keeps its validation terrains."""
-    return seed % 10 == 3
 
 
 def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifest: Path | None,
@@ -136,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         x, y, groups = load_samples(args.data, family, mirror=not args.no_mirror)
         command = (f"./lgrhp train --families {family} --seeds {' '.join(map(str, args.seeds))}"
                    + " --no-mirror" * args.no_mirror)
-        path = args.out / f"oracle_{family}.pt"
+        path = checkpoint_path(family, args.out)
         candidates = []
         for seed in args.seeds:
             oracle, _ = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs, seed=seed)
@@ -150,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
             candidates.sort(key=lambda c: (-c[1]["succeeded"], c[0].metadata["val_loss_best"]))
         oracle = candidates[0][0]
         oracle.save(path)
-        (args.out / f"oracle_{family}.json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
+        checkpoint_path(family, args.out, ".json").write_text(json.dumps(oracle.metadata, indent=1) + "\n")
         print(f"wrote {path} (seed {oracle.metadata['seed']})")
     return 0
 
@@ -158,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
 def _validation_episodes(oracle: Oracle, family: str, args: argparse.Namespace) -> dict:
     """The candidate's LG-RHP episodes on the validation terrains (it is saved for the rollout
     workers, then removed)."""
-    from lgrhp_oracle.incremental import validation_episodes
+    from lgrhp_offline.rollouts import validation_episodes
 
     path = args.out / f"oracle_{family}_seed{oracle.metadata['seed']}.pt"
     oracle.save(path)

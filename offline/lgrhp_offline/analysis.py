@@ -6,13 +6,15 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_bags.reader import BagReader
+from lgrhp_ros import topics
 
 
-def cycle_reports(bag: str | Path, topic: str = "/lgrhp/cycle_report") -> list:
+def cycle_reports(bag: str | Path, topic: str = topics.CYCLE_REPORT) -> list:
     """The run's cycle reports as lgrhp_core.cycle.CycleReport, in recording order."""
-    from lgrhp_core.ros_conversions import report_from_msg
-    from lgrhp_msgs.msg import CycleReport as CycleReportMsg
     from rclpy.serialization import deserialize_message
+
+    from lgrhp_msgs.msg import CycleReport as CycleReportMsg
+    from lgrhp_ros.conversions import report_from_msg
 
     return [report_from_msg(deserialize_message(m.data, CycleReportMsg))
             for m in BagReader(Path(bag)).messages(topics=[topic])]
@@ -25,7 +27,8 @@ def report_summary(reports: list) -> str:
     from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT
 
     n = len(reports)
-    counts = {name: sum(r.status == s for r in reports) for s, name in ((ONLINE, "ONLINE"), (TIMEOUT, "TIMEOUT"), (FAILED, "FAILED"))}
+    counts = {name: sum(r.status == s for r in reports)
+              for s, name in ((ONLINE, "ONLINE"), (TIMEOUT, "TIMEOUT"), (FAILED, "FAILED"))}
     total = np.array([r.total_time_s for r in reports])
     budget = np.array([r.time_budget_s for r in reports])
     ratio = total / np.where(budget > 0, budget, np.nan)
@@ -33,7 +36,8 @@ def report_summary(reports: list) -> str:
         f"method {reports[0].method} ({reports[0].horizon_steps}-step horizon, {reports[0].solver})",
         f"cycles planned: {n}   " + "   ".join(f"{k}: {v} ({100 * v / n:.1f}%)" for k, v in counts.items()),
         f"compute time [s]: mean {total.mean():.3f}  median {np.median(total):.3f}  max {total.max():.3f}",
-        f"time budget [s]:  mean {budget.mean():.3f}   compute / budget: mean {np.nanmean(ratio) * 100:.1f}%  max {np.nanmax(ratio) * 100:.1f}%",
+        f"time budget [s]:  mean {budget.mean():.3f}   compute / budget: mean {np.nanmean(ratio) * 100:.1f}%  "
+        f"max {np.nanmax(ratio) * 100:.1f}%",
     ]
     failed = [r for r in reports if r.status == FAILED]
     if failed:
@@ -41,11 +45,12 @@ def report_summary(reports: list) -> str:
     return "\n".join(lines)
 
 
-def step_starts(bag: str | Path, topic: str = "/lgrhp/step_start") -> list:
+def step_starts(bag: str | Path, topic: str = topics.STEP_START) -> list:
     """The controller's step boundaries as lgrhp_core.cycle.StepStart, in recording order."""
-    from lgrhp_core.ros_conversions import step_start_from_msg
-    from lgrhp_msgs.msg import StepStart as StepStartMsg
     from rclpy.serialization import deserialize_message
+
+    from lgrhp_msgs.msg import StepStart as StepStartMsg
+    from lgrhp_ros.conversions import step_start_from_msg
 
     return [step_start_from_msg(deserialize_message(m.data, StepStartMsg))
             for m in BagReader(Path(bag)).messages(topics=[topic])]
@@ -56,7 +61,7 @@ def loop_summary(bag: str | Path, reports: list | None = None) -> dict:
     ready_time_s, executed}], and the counts: ``planned``, ``on_time`` (ONLINE), ``timeouts``,
     ``failed``, ``executed`` steps, ``fallbacks`` [(t, cycle, reason)]. ``reports``: the bag's
     cycle reports if already read."""
-    from lgrhp_core.cycle import EXECUTING, FALLBACK, FAILED, ONLINE, TIMEOUT
+    from lgrhp_core.cycle import EXECUTING, FAILED, FALLBACK, ONLINE, TIMEOUT
 
     reports = cycle_reports(bag) if reports is None else reports
     steps = step_starts(bag)
@@ -109,10 +114,10 @@ def tracking_series(bag: str | Path) -> dict[str, np.ndarray]:
     """The controller's /lgrhp/tracking_error samples as arrays (N = samples): ``t`` (N,) [s]
     simulated time, ``cycle`` (N,), ``swing_foot`` (N,), ``com``/``com_ref``/``com_err``/``ang_mom_err``
     (N, 3), ``foot_err`` (N, 2, 3) [left, right], ``contact`` (N, 2), ``qp_time_s`` (N,)."""
-    from lgrhp_core.ros_conversions import stamp_to_s
     from lgrhp_msgs.msg import TrackingError
+    from lgrhp_ros.conversions import stamp_to_s
 
-    rows = [m for _, m in _messages(bag, "/lgrhp/tracking_error", TrackingError)]
+    rows = [m for _, m in _messages(bag, topics.TRACKING_ERROR, TrackingError)]
     return {
         "t": np.array([stamp_to_s(m.header.stamp) for m in rows]),
         "cycle": np.array([m.cycle for m in rows], dtype=int),
@@ -151,7 +156,7 @@ def tracking_summary(bag: str | Path) -> dict:
     walking = s["cycle"] >= 0
     com_err = np.linalg.norm(s["com_err"], axis=1)
     landings = landing_errors(s)
-    rtf = _messages(bag, "/lgrhp/sim/real_time_factor", Float64)
+    rtf = _messages(bag, topics.REAL_TIME_FACTOR, Float64)
     return {
         "samples": int(len(s["t"])),
         "steps_walked": len(landings),

@@ -6,10 +6,11 @@ bookkeeping was about half of the controller's and 40% of the simulator's time (
 py-spy). :class:`LeanExecutor` keeps one rcl wait set for the node's subscriptions, timers,
 guard conditions and waitables (QoS event handlers), re-adds the entities before each wait (as
 rcl requires) and calls the callbacks directly, in the order timers, subscriptions (up to
-``MAX_TAKEN`` queued messages each per wake-up), guard conditions, waitables. It rebuilds the wait set when the node's entities change (e.g. a timer
-created in a callback). It has no callback groups, services or clients: a node with services
-or clients is refused. SIGINT / SIGTERM wake it through rclpy's signal guard condition and end
-``spin`` with :class:`rclpy.executors.ExternalShutdownException`, as ``rclpy.spin`` does.
+``MAX_TAKEN`` queued messages each per wake-up), guard conditions, waitables. It rebuilds the
+wait set when the node's entities change (e.g. a timer created in a callback). It has no
+callback groups, services or clients: a node with services or clients is refused. SIGINT /
+SIGTERM wake it through rclpy's signal guard condition and end ``spin`` with
+:class:`rclpy.executors.ExternalShutdownException`, as ``rclpy.spin`` does.
 
 It uses rclpy's own binding layer (``rclpy_implementation``), as rclpy's executors do; the
 rclpy version is pinned in the lock file.

@@ -2,7 +2,7 @@
 ``lgrhp-sim`` node in synchronized mode answered by a trivial controller (a PD hold of the start
 posture for every joint state, stamped with the state's time).
 
-    .venv/bin/python -P sim_node/benchmarks/sim_bench.py [--sim-seconds 10]
+    ./lgrhp bench sim [--sim-seconds 10]
 """
 from __future__ import annotations
 
@@ -39,10 +39,10 @@ def node_rtf(terrain_file: Path, sim_seconds: float, log_dir: Path) -> str:
     """Run lgrhp-sim (synchronized) against an echo controller in this process; return the
     node's final real-time-factor line."""
     import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from lgrhp_core.rosenv import DomainIdLease, ros_environment
     from lgrhp_msgs.msg import JointCommand, RobotState
+    from lgrhp_ros import topics
+    from lgrhp_ros.env import DomainIdLease, ros_environment
 
     with DomainIdLease() as lease:
         env = ros_environment(lease.domain_id, log_dir)
@@ -54,8 +54,8 @@ def node_rtf(terrain_file: Path, sim_seconds: float, log_dir: Path) -> str:
         try:
             rclpy.init()
             node = rclpy.create_node("echo_controller", start_parameter_services=False)
-            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-            pub = node.create_publisher(JointCommand, "/lgrhp/joint_command", qos)
+            qos = topics.stream_qos()
+            pub = node.create_publisher(JointCommand, topics.JOINT_COMMAND, qos)
             hold = {}
 
             def on_state(msg):
@@ -67,7 +67,7 @@ def node_rtf(terrain_file: Path, sim_seconds: float, log_dir: Path) -> str:
                 cmd.header.stamp = msg.header.stamp
                 pub.publish(cmd)
 
-            node.create_subscription(RobotState, "/lgrhp/robot_state", on_state, qos)
+            node.create_subscription(RobotState, topics.ROBOT_STATE, on_state, qos)
             while proc.poll() is None:
                 rclpy.spin_once(node, timeout_sec=0.1)
             node.destroy_node()
@@ -80,12 +80,12 @@ def node_rtf(terrain_file: Path, sim_seconds: float, log_dir: Path) -> str:
     return next((line for line in reversed(lines) if "real-time factor" in line), "(no report)")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     from lgrhp_core.terrain_gen import generate_terrain
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-seconds", type=float, default=10.0)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     flat = generate_terrain("flat", 0)
     for terrain in (flat, generate_terrain("CS2", 0)):
         print(f"MuJoCo step, {terrain.name} ({len(terrain.surfaces)} surfaces): {step_time_us(terrain):.0f} us")
@@ -93,7 +93,4 @@ def main() -> None:
         tmp = Path(tmp)
         flat.save(tmp / "flat.json")
         print("lgrhp-sim + echo controller:", node_rtf(tmp / "flat.json", args.sim_seconds, tmp))
-
-
-if __name__ == "__main__":
-    main()
+    return 0

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lgrhp_core.terrain import ContactSurface, Terrain, TerrainError, TERRAIN_FORMAT_VERSION
+from lgrhp_core.terrain import TERRAIN_FORMAT_VERSION, ContactSurface, Terrain, TerrainError
 
 
 def stamp_to_s(stamp) -> float:
@@ -185,7 +185,8 @@ def plan_to_msg(plan, cycle: int, method: str, stamp=None, start_time_s: float =
     msg.header.stamp = stamp if stamp is not None else s_to_stamp(ready_time_s)
     msg.start_time, msg.ready_time = s_to_stamp(start_time_s), s_to_stamp(ready_time_s)
     msg.cycle, msg.method, msg.swing_foot, msg.mass_kg = int(cycle), method, int(plan.swing_foot), float(plan.mass_kg)
-    msg.num_steps, msg.num_executed_steps, msg.knots_per_phase = int(plan.num_steps), int(plan.num_executed_steps), int(plan.knots_per_phase)
+    msg.num_steps, msg.num_executed_steps, msg.knots_per_phase = (int(plan.num_steps), int(plan.num_executed_steps),
+                                                                  int(plan.knots_per_phase))
     msg.phase_durations_s = plan.phase_durations_s.astype(float).tolist()
     msg.knot_times_s = plan.knot_times_s.astype(float).tolist()
     msg.com_pos_w = [point(p) for p in plan.com_pos_w]

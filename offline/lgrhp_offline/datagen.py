@@ -26,13 +26,20 @@ from pathlib import Path
 
 import numpy as np
 
-DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "dataset"
-NEXT_SURFACES = 4  # the landing surface plus 3 more (the PH of the ground-truth planner)
+from lgrhp_offline.paths import DATASET_DIR as DATA_DIR
+from lgrhp_oracle.features import NEXT_SURFACES
+
 DATASET_VERSION = 1
 
 
 def is_test_seed(seed: int) -> bool:
     return seed % 5 == 4
+
+
+def is_validation_seed(seed: int) -> bool:
+    """The terrains held out for validation (early stopping): one in eight training seeds, fixed
+    by seed so that a data set grown by more seeds keeps its validation terrains."""
+    return seed % 10 == 3
 
 
 @dataclass(frozen=True)
@@ -131,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
-    from lgrhp_oracle.executors import LocalPoolExecutor
+    from lgrhp_offline.executors import LocalPoolExecutor
 
     parser = argparse.ArgumentParser(prog="./lgrhp datagen", description=__doc__.split("\n\n")[0])
     parser.add_argument("--cs1", type=int, default=100, help="CS1 terrain seeds 0..N-1 (80%% train)")

@@ -37,14 +37,18 @@ from pathlib import Path
 
 import numpy as np
 
+from lgrhp_core import methods
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleStart
+from lgrhp_core.methods import display_name
 from lgrhp_core.terrain_gen import DOWNHILL_DIRECTIONS, downhill_direction, large_slope_cycle
+from lgrhp_offline.paths import EVALUATION_DIR
+from lgrhp_offline.results import publish
 
-EVALUATION_DIR = Path(__file__).resolve().parents[1] / "data" / "evaluation"
 STATUS_NAMES = {ONLINE: "ONLINE", TIMEOUT: "TIMEOUT", FAILED: "FAILED"}
-GROUND_TRUTH = "ground truth 3-step PH"
-METHODS = ("LG-RHP", "baseline", "ground-truth")
+#: the display names (result keys, table rows) of the ceiling and of LG-RHP
+GROUND_TRUTH = display_name(methods.GROUND_TRUTH)
+LG_RHP = display_name(methods.LGRHP)
 
 
 def consecutive_online(episode) -> int:
@@ -156,7 +160,8 @@ def add_large_slope_columns(episode_rows: list[dict], terrains: list) -> None:
             geometry[terrain.name] = (round(terrain.surface(terrain.sequence[step_index][1]).slope_deg, 2),
                                       round(azimuth, 1), direction)
     for row in episode_rows:
-        row["large_slope_deg"], row["downhill_azimuth_deg"], row["downhill_direction"] = geometry.get(row["terrain"], ("", "", ""))
+        row["large_slope_deg"], row["downhill_azimuth_deg"], row["downhill_direction"] = geometry.get(row["terrain"],
+                                                                                                       ("", "", ""))
 
 
 def success_by_downhill(episode_rows) -> dict:
@@ -192,21 +197,6 @@ def add_walkable_rates(results: dict, episode_rows: list[dict]) -> None:
         res["walkable_offline_success_rate"] = sum(r["outcome"] != "fail" for r in rows) / max(1, len(rows))
 
 
-def start_to_json(start: CycleStart) -> dict:
-    return {"cycle": start.cycle, "swing_foot": start.swing_foot, "x0": list(map(float, start.x0)),
-            "foot_pos_w": {str(k): list(map(float, v)) for k, v in start.foot_pos_w.items()},
-            "foot_surface_ids": {str(k): int(v) for k, v in start.foot_surface_ids.items()},
-            "next_surface_ids": [int(s) for s in start.next_surface_ids], "time_budget_s": float(start.time_budget_s),
-            "goal_com_pos_w": list(map(float, start.goal_com_pos_w))}
-
-
-def start_from_json(d: dict) -> CycleStart:
-    return CycleStart(int(d["cycle"]), int(d["swing_foot"]), np.array(d["x0"]),
-                      {int(k): np.array(v) for k, v in d["foot_pos_w"].items()},
-                      {int(k): int(v) for k, v in d["foot_surface_ids"].items()}, list(d["next_surface_ids"]),
-                      float(d["time_budget_s"]), np.array(d["goal_com_pos_w"]))
-
-
 def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) -> CycleStart | None:
     """The ground truth's start of ``first_cycle`` (None when the ground truth fails before it);
     ``ground_truth_to()`` gives the compiled 3-step-PH TO (built only when not cached)."""
@@ -217,25 +207,25 @@ def window_start(terrain, first_cycle: int, cache_dir: Path, ground_truth_to) ->
     cache = cache_dir / f"{terrain.name}_cycle{first_cycle:02d}.json"
     if cache.exists():
         d = json.loads(cache.read_text())
-        return start_from_json(d) if d else None
+        return CycleStart.from_dict(d) if d else None
     compiled = ground_truth_to()
     loop = RhpLoop(compiled.form, online=False, compiled=compiled)
     episode = loop.run_episode(terrain, max_cycles=first_cycle)
     start = None if episode.failed else RhpLoop.next_start(episode.starts[-1], episode.plans[-1])
     cache_dir.mkdir(parents=True, exist_ok=True)
-    cache.write_text(json.dumps(start_to_json(start) if start else {}) + "\n")
+    cache.write_text(json.dumps(start.to_dict() if start else {}) + "\n")
     return start
 
 
 def evaluate_terrain(task: tuple) -> dict:
     """One terrain, each method: ``task`` = (terrain as a dict, checkpoints dir, out dir,
-    max cycles, methods: a subset of :data:`METHODS`). Returns the episodes per method, their
+    max cycles, methods: a subset of :data:`lgrhp_core.methods.EVALUATED_METHODS`). Returns the episodes per method, their
     table rows, or ``skipped``."""
     import torch
 
     from lgrhp_core.terrain import Terrain
     from lgrhp_core.terrain_gen import episode_window
-    from lgrhp_oracle.model import load_oracle
+    from lgrhp_oracle.model import checkpoint_path, load_oracle, oracle_family
     from lgrhp_oracle.predict import oracle_provider
     from lgrhp_planner.rhp import RhpLoop
     from lgrhp_planner.to.formulation import baseline, lgrhp
@@ -243,7 +233,7 @@ def evaluate_terrain(task: tuple) -> dict:
     torch.set_num_threads(1)
     terrain_dict, checkpoints, out, max_cycles, wanted = task
     terrain = Terrain.from_dict(terrain_dict)
-    family = terrain.family if terrain.family in ("CS1", "CS2") else "CS1"
+    family = oracle_family(terrain.family)
     first, count = episode_window(terrain)
     last = first + min(count, max_cycles)
     start = window_start(terrain, first, Path(out) / "ground_truth", baseline(3).built)
@@ -251,18 +241,19 @@ def evaluate_terrain(task: tuple) -> dict:
               "episode_rows": [], "cycle_rows": []}
     if start is None:
         return result
-    methods = []
-    if "LG-RHP" in wanted:
-        oracle = load_oracle(Path(checkpoints) / f"oracle_{family}.pt", family=family)
+    loops = []
+    if methods.LGRHP in wanted:
+        oracle = load_oracle(checkpoint_path(family, checkpoints), family=family)
         to_lg = lgrhp().built()
-        methods.append(("LG-RHP", RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)))
-    if "baseline" in wanted:
-        base = baseline(1 if family == "CS1" else 2).built()
-        methods.append((f"baseline {base.sch.num_steps - 1}-step PH", RhpLoop(base.form, online=True, compiled=base)))
-    if "ground-truth" in wanted:
-        truth = baseline(3).built()
-        methods.append((GROUND_TRUTH, RhpLoop(truth.form, online=True, compiled=truth)))
-    for name, loop in methods:
+        loops.append((LG_RHP, RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)))
+    if methods.BASELINE in wanted:
+        steps = methods.paper_baseline_steps(family)
+        base = baseline(steps).built()
+        loops.append((display_name(methods.BASELINE, steps), RhpLoop(base.form, online=True, compiled=base)))
+    if methods.GROUND_TRUTH in wanted:
+        truth = baseline(methods.GROUND_TRUTH_PREDICTION_STEPS).built()
+        loops.append((GROUND_TRUTH, RhpLoop(truth.form, online=True, compiled=truth)))
+    for name, loop in loops:
         ep = loop.run_episode(terrain, max_cycles=last, start=start)
         result["episodes"][name] = ep
         result["episode_rows"].append({"family": family, "terrain": terrain.name, "method": name, "first_cycle": first,
@@ -291,8 +282,8 @@ def plot(out_dir: Path, cycle_rows: list[dict], results: dict, episode_rows: lis
     families = sorted({r["family"] for r in cycle_rows})
     fig, axes = plt.subplots(1, len(families), figsize=(6 * len(families), 4.5), squeeze=False)
     for ax, family in zip(axes[0], families):
-        methods = sorted({r["method"] for r in cycle_rows if r["family"] == family})
-        for method, marker in zip(methods, "o^sv"):
+        method_names = sorted({r["method"] for r in cycle_rows if r["family"] == family})
+        for method, marker in zip(method_names, "o^sv"):
             rows = [r for r in cycle_rows if r["family"] == family and r["method"] == method]
             ax.scatter([r["time_budget_s"] for r in rows], [r["total_time_s"] for r in rows], s=12, marker=marker,
                        label=method, alpha=0.6)
@@ -353,9 +344,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from lgrhp_core.terrain import Terrain
     from lgrhp_core.terrain_gen import generate_terrain
-    from lgrhp_oracle.datagen import is_test_seed
-    from lgrhp_oracle.executors import LocalPoolExecutor
-    from lgrhp_oracle.train import CHECKPOINT_DIR
+    from lgrhp_offline.datagen import is_test_seed
+    from lgrhp_offline.executors import LocalPoolExecutor
+    from lgrhp_oracle.model import CHECKPOINT_DIR
 
     parser = argparse.ArgumentParser(prog="./lgrhp evaluate", description=__doc__.split("\n\n")[0])
     parser.add_argument("terrains", nargs="*", type=Path, help="terrain files (default: the held-out seeds)")
@@ -369,9 +360,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1,
                         help="terrains evaluated in parallel (the committed tables use 1: two workers on 2 cores "
                              "finish twice as fast but measured ~20%% longer solve times)")
-    parser.add_argument("--methods", nargs="+", choices=METHODS, default=["LG-RHP", "baseline"],
+    parser.add_argument("--methods", nargs="+", choices=methods.EVALUATED_METHODS,
+                        default=[methods.LGRHP, methods.BASELINE],
                         help=f"ground-truth: the {GROUND_TRUTH} as well (the ceiling; ~10 s per cycle)")
-    parser.add_argument("--merge", action="store_true", help="keep the results of the other families and methods already in <out>")
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the results of the other families and methods already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")
     args = parser.parse_args(argv)
     if args.replot:
@@ -428,6 +421,7 @@ def main(argv: list[str] | None = None) -> int:
     if skipped:
         print(f"\nskipped (the ground truth failed before the episode window): {', '.join(skipped)}")
     (args.out / "tables.md").write_text(tables + "\n")
+    publish("evaluation", tables, command, args.out)
     (args.out / "results.json").write_text(json.dumps({"command": command,
                                                        "terrains": len(terrains), "skipped": skipped,
                                                        "results": results}, indent=1) + "\n")

@@ -1,0 +1,80 @@
+"""Running an rclpy node as a process: the one ``main`` every node shares.
+
+Every node's console script calls :func:`run_node` with its node class, so all of them accept the
+usual ``--ros-args -p name:=value`` arguments, spin the same way and stop the same way (SIGINT,
+SIGTERM, or the node raising SystemExit with its exit status). Node defaults come from the
+``nodes`` section of the project configuration (:func:`declare_parameters`), not from the code.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from lgrhp_core.config import load_config
+
+#: the recorder node's name: nodes that must not start before it listens look for it
+RECORDER_NODE = "recorder"
+
+
+def subscriber_names(node, topic: str) -> set[str]:
+    """Names of the nodes subscribed to ``topic``, as ``node``'s DDS participant has discovered
+    them (discovery is per pair of processes and can lag seconds behind a node's start)."""
+    return {info.node_name for info in node.get_subscriptions_info_by_topic(topic)}
+
+
+def node_defaults(node_name: str) -> dict:
+    """The default parameters of ``node_name`` from the configuration's ``nodes`` section."""
+    return dict(load_config().get("nodes", {}).get(node_name, {}))
+
+
+def declare_parameters(node, node_name: str | None = None) -> dict:
+    """Declare every parameter the configuration lists for this node (defaults from
+    ``nodes.<name>``), and return {name: value} as overridden by ``--ros-args -p``."""
+    defaults = node_defaults(node_name or node.get_name())
+    return {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
+
+
+def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False) -> int:
+    """Create the node with ``make_node()`` (its class) after rclpy.init, spin it, and return an
+    exit code.
+
+    How it spins: ``lean`` with :class:`lgrhp_ros.executor.LeanExecutor` (the 500 Hz nodes);
+    a node with a ``step()`` method (the planner, whose cycles spin the node themselves) is
+    spun once per 50 ms and stepped after it until ``step()`` returns False; otherwise rclpy's
+    single-threaded executor.
+
+    The node may define ``close()``: it is called once on the way out (after SIGINT or
+    SIGTERM too), before the context shuts down, e.g. to finalise a file.
+    """
+    rclpy.init(args=sys.argv if args is None else args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        if lean:
+            from lgrhp_ros.executor import LeanExecutor
+
+            LeanExecutor(node).spin()
+        elif hasattr(node, "step"):
+            while rclpy.ok():
+                rclpy.spin_once(node, timeout_sec=0.05)
+                if not node.step():
+                    break
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code

@@ -1,0 +1,26 @@
+"""docs/results.md: each command rewrites its own section and leaves the others alone."""
+from lgrhp_offline import results
+
+
+def test_sections_are_replaced_in_place_and_kept_in_page_order(tmp_path):
+    page = tmp_path / "results.md"
+    results.update_section("closed-loop", "# Totals\n\n| a |\n| --- |\n| 1 |", "./lgrhp bench closed-loop", path=page)
+    results.update_section("evaluation", "Table I\n\n| x |", "./lgrhp evaluate", path=page)
+    text = page.read_text()
+    assert text.startswith(results.HEADER)
+    assert text.index("<!-- BEGIN evaluation -->") < text.index("<!-- BEGIN closed-loop -->")
+    assert "### Totals" in text  # the table file's heading, one level below the section's
+    results.update_section("closed-loop", "| a |\n| --- |\n| 2 |", "./lgrhp bench closed-loop --cs2 2", path=page)
+    text = page.read_text()
+    assert "| 2 |" in text and "| 1 |" not in text and text.count("<!-- BEGIN closed-loop -->") == 1
+    assert "Table I" in text and "`./lgrhp bench closed-loop --cs2 2`" in text
+
+
+def test_a_run_into_another_folder_leaves_the_page_alone(tmp_path, monkeypatch):
+    page = tmp_path / "results.md"
+    monkeypatch.setattr(results, "RESULTS_FILE", page)
+    monkeypatch.setitem(results.SECTIONS, "planner", ("Planner", tmp_path / "benchmarks" / "planner_bench.md"))
+    results.publish("planner", "| p |", "./lgrhp bench planner", tmp_path / "elsewhere")
+    assert not page.exists()
+    results.publish("planner", "| p |", "./lgrhp bench planner", tmp_path / "benchmarks")
+    assert "| p |" in page.read_text()
