@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 from ros_helpers import REPO, venv_script, wait_for
 
+from lgrhp_ros import topics
+
 LAUNCHER = str(REPO / "ros_ws" / "launch_graph.sh")
 
 
@@ -25,7 +27,7 @@ def _base_heights(bag) -> tuple[np.ndarray, np.ndarray]:
     from lgrhp_msgs.msg import RobotState
     from lgrhp_ros.conversions import stamp_to_s
 
-    msgs = [deserialize_message(m.data, RobotState) for m in BagReader(bag).messages(topics=["/lgrhp/robot_state"])]
+    msgs = [deserialize_message(m.data, RobotState) for m in BagReader(bag).messages(topics=[topics.ROBOT_STATE])]
     t = np.array([stamp_to_s(m.header.stamp) for m in msgs])
     return t, np.array([m.base_pose[2] for m in msgs])
 
@@ -128,9 +130,9 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     bag = tmp_path / "bags" / "walk"
     reader = BagReader(bag)
     plans = {m.cycle: plan_from_msg(m) for m in (deserialize_message(x.data, CentroidalPlan)
-                                                 for x in reader.messages(topics=["/lgrhp/plan"]))}
+                                                 for x in reader.messages(topics=[topics.PLAN]))}
     starts = {s.cycle: s for s in (cycle_start_from_msg(deserialize_message(x.data, CycleStart))
-                                   for x in reader.messages(topics=["/lgrhp/cycle_start"]))}
+                                   for x in reader.messages(topics=[topics.CYCLE_START]))}
     steps = [s for s in step_starts(bag) if s.mode == EXECUTING]
     assert [s.executed_cycle for s in steps] == [0, 1, 2, 3]
     pushed = steps[1]

@@ -6,6 +6,8 @@ import time
 import numpy as np
 from ros_helpers import venv_script
 
+from lgrhp_ros import topics
+
 
 def _spin_until(node, predicate, timeout_s):
     import rclpy
@@ -29,7 +31,6 @@ def _checkpoint(path):
 
 
 def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_msgs.msg import CycleStart, LocalObjective
@@ -40,10 +41,10 @@ def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
     _checkpoint(tmp_path / "oracle.pt")
     oracle = processes.start("oracle", [venv_script("lgrhp-oracle"), "--ros-args", "-p", f"checkpoint:={tmp_path / 'oracle.pt'}"])
     answers = []
-    rcl_node.create_subscription(LocalObjective, "/lgrhp/local_objective", answers.append, 10)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    terrain_pub = rcl_node.create_publisher(TerrainMsg, "/lgrhp/terrain", latched)
-    start_pub = rcl_node.create_publisher(CycleStart, "/lgrhp/cycle_start", 10)
+    rcl_node.create_subscription(LocalObjective, topics.LOCAL_OBJECTIVE, answers.append, 10)
+    latched = topics.latched_qos()
+    terrain_pub = rcl_node.create_publisher(TerrainMsg, topics.TERRAIN, latched)
+    start_pub = rcl_node.create_publisher(CycleStart, topics.CYCLE_START, 10)
     terrain = generate_terrain("CS1", 4)
     terrain_pub.publish(terrain_to_msg(terrain))  # latched: the node gets it whenever it comes up
     # the node listens to cycle starts only once its oracle is loaded and warmed up for the terrain

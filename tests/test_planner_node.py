@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from ros_helpers import venv_script
 
+from lgrhp_ros import topics
+
 
 def _spin_until(node, predicate, timeout_s, what):
     import rclpy
@@ -21,9 +23,8 @@ def _spin_until(node, predicate, timeout_s, what):
 
 
 def _latched(node, msg_type, topic):
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    qos = topics.latched_qos()
     return node.create_publisher(msg_type, topic, qos)
 
 
@@ -38,11 +39,11 @@ def test_baseline_planner_node_plans_and_survives_a_bad_terrain(processes, rcl_n
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline",
                                           "-p", "loop:=open", "-p", "prediction_steps:=1", "-p", "max_cycles:=2"])
     plans, reports = [], []
-    rcl_node.create_subscription(CentroidalPlan, "/lgrhp/plan", plans.append, 10)
-    rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
+    rcl_node.create_subscription(CentroidalPlan, topics.PLAN, plans.append, 10)
+    rcl_node.create_subscription(CycleReport, topics.CYCLE_REPORT, reports.append, 10)
     terrain = generate_terrain("CS1", 2)
-    pub = _latched(rcl_node, TerrainMsg, "/lgrhp/terrain")
-    _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0 and rcl_node.count_publishers("/lgrhp/cycle_report") > 0,
+    pub = _latched(rcl_node, TerrainMsg, topics.TERRAIN)
+    _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0 and rcl_node.count_publishers(topics.CYCLE_REPORT) > 0,
                 60, "the planner to start")
     pub.publish(terrain_to_msg(terrain))
     _spin_until(rcl_node, lambda: len(reports) >= 2 and len(plans) >= 2, 120, "two cycles")
@@ -71,10 +72,10 @@ def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
 
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=lgrhp", "-p", "loop:=open"])
     starts, reports = [], []
-    rcl_node.create_subscription(CycleStart, "/lgrhp/cycle_start", starts.append, 10)
-    rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
-    answer = rcl_node.create_publisher(LocalObjective, "/lgrhp/local_objective", 10)
-    pub = _latched(rcl_node, TerrainMsg, "/lgrhp/terrain")
+    rcl_node.create_subscription(CycleStart, topics.CYCLE_START, starts.append, 10)
+    rcl_node.create_subscription(CycleReport, topics.CYCLE_REPORT, reports.append, 10)
+    answer = rcl_node.create_publisher(LocalObjective, topics.LOCAL_OBJECTIVE, 10)
+    pub = _latched(rcl_node, TerrainMsg, topics.TERRAIN)
     _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0 and answer.get_subscription_count() > 0, 60, "the planner")
     pub.publish(terrain_to_msg(generate_terrain("CS1", 1)))
     _spin_until(rcl_node, lambda: starts, 60, "a cycle start")
@@ -103,11 +104,11 @@ def test_closed_loop_planner_plans_step_starts_and_rejects_bad_ones(processes, r
     planner = processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "method:=baseline",
                                           "-p", "sim_mode:=synchronized"])
     plans, reports = [], []
-    rcl_node.create_subscription(CentroidalPlan, "/lgrhp/plan", plans.append, 10)
-    rcl_node.create_subscription(CycleReport, "/lgrhp/cycle_report", reports.append, 10)
-    steps = rcl_node.create_publisher(StepStartMsg, "/lgrhp/step_start", 10)
+    rcl_node.create_subscription(CentroidalPlan, topics.PLAN, plans.append, 10)
+    rcl_node.create_subscription(CycleReport, topics.CYCLE_REPORT, reports.append, 10)
+    steps = rcl_node.create_publisher(StepStartMsg, topics.STEP_START, 10)
     terrain = generate_terrain("flat", 0)
-    pub = _latched(rcl_node, TerrainMsg, "/lgrhp/terrain")
+    pub = _latched(rcl_node, TerrainMsg, topics.TERRAIN)
     _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0, 60, "the planner to start")
     pub.publish(terrain_to_msg(terrain))
     # the planner listens for step starts only once it is ready for them

@@ -6,8 +6,10 @@
 - :mod:`lgrhp_core.terrain_gen`: seeded CS1 / CS2 / flat terrain generators.
 - :mod:`lgrhp_core.stance`: the start footholds (shared by planner and simulator).
 - :mod:`lgrhp_core.frames`: contact-foot frame transforms.
-- :mod:`lgrhp_ros.env`: loopback-only ROS 2 environment, domain ids.
-- :mod:`lgrhp_ros.conversions`: lgrhp_msgs <-> core types (imports ROS lazily).
+- :mod:`lgrhp_core.cycle`: a cycle's start, local objective, report; the robot's step start.
+- :mod:`lgrhp_core.plan`: a centroidal plan; :mod:`lgrhp_core.methods`: the method names.
+
+The ROS side of these types (messages, topics, nodes) is :mod:`lgrhp_ros`.
 """
 
 LEFT = 0

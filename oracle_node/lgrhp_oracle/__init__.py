@@ -1,4 +1,5 @@
-"""The LG-RHP oracle: :mod:`.datagen` (the data set from rollouts of the 3-step-PH
-baseline RHP, ``./lgrhp datagen``), :mod:`.features` (inputs and outputs in the contact-foot
-frame), :mod:`.model` (the 4 x 256 ReLU network and its checkpoints), :mod:`.train`
-(``./lgrhp train``). The incremental scheme, the oracle node and the evaluation come next."""
+"""The LG-RHP oracle: :mod:`.features` (inputs and outputs in the contact-foot frame),
+:mod:`.model` (the 4 x 256 ReLU network, its checkpoints and which one serves a terrain
+family), :mod:`.predict` (a cycle start in, a world-frame local objective out) and the node
+:mod:`.oracle_node` (``lgrhp-oracle``). The data set, training and evaluation are offline
+pipelines: :mod:`lgrhp_offline`."""

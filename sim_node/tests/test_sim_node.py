@@ -6,6 +6,8 @@ import time
 import numpy as np
 from ros_helpers import venv_script, wait_for
 
+from lgrhp_ros import topics
+
 
 def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
     import rclpy
@@ -24,11 +26,11 @@ def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
                                    "-p", "republish_period_s:=0.2"])
     qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
     states, joint_states, bases, wrenches = [], [], [], []
-    rcl_node.create_subscription(RobotState, "/lgrhp/robot_state", states.append, qos)
-    rcl_node.create_subscription(JointState, "/lgrhp/joint_states", joint_states.append, qos)
-    rcl_node.create_subscription(Odometry, "/lgrhp/base_state", bases.append, qos)
+    rcl_node.create_subscription(RobotState, topics.ROBOT_STATE, states.append, qos)
+    rcl_node.create_subscription(JointState, topics.JOINT_STATES, joint_states.append, qos)
+    rcl_node.create_subscription(Odometry, topics.BASE_STATE, bases.append, qos)
     rcl_node.create_subscription(WrenchStamped, "/lgrhp/foot_wrenches/left", wrenches.append, qos)
-    pub = rcl_node.create_publisher(JointCommand, "/lgrhp/joint_command", qos)
+    pub = rcl_node.create_publisher(JointCommand, topics.JOINT_COMMAND, qos)
 
     def spin_for(seconds: float) -> None:
         end = time.monotonic() + seconds

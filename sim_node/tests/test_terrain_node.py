@@ -7,13 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
+from lgrhp_ros import topics
+
 
 def test_late_subscriber_gets_latched_terrain(tmp_path):
     import os
     import subprocess
 
     import rclpy
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_msgs.msg import Terrain as TerrainMsg
@@ -32,8 +33,8 @@ def test_late_subscriber_gets_latched_terrain(tmp_path):
             rclpy.init()
             node = rclpy.create_node("terrain_listener")
             got = []
-            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            node.create_subscription(TerrainMsg, "/lgrhp/terrain", got.append, qos)
+            qos = topics.latched_qos()
+            node.create_subscription(TerrainMsg, topics.TERRAIN, got.append, qos)
             end = time.monotonic() + 20
             while not got and time.monotonic() < end:
                 rclpy.spin_once(node, timeout_sec=0.1)
