@@ -19,7 +19,7 @@ EVALUATED_METHODS = (LGRHP, BASELINE, GROUND_TRUTH)
 #: the ground truth's prediction horizon (the data set's planner)
 GROUND_TRUTH_PREDICTION_STEPS = 3
 #: the baseline the paper compares LG-RHP with on each family
-PAPER_BASELINE_PREDICTION_STEPS = {"CS1": 1, "CS2": 2}
+PAPER_BASELINE_PREDICTION_STEPS = {"CS1": 1, "CS2": 2, "CS2-any": 2}
 
 
 def paper_baseline_steps(family: str) -> int:

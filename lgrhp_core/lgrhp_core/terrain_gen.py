@@ -8,7 +8,11 @@ the left foot on left patch j, step 2j the right foot on right patch j.
 
 - flat: all patches flat.
 - CS1: moderate slopes, 5-12 deg.
-- CS2: moderate slopes with one large 17-25 deg slope at a step drawn from large_slope_step.
+- CS2: moderate slopes with one large 17-25 deg slope at a step drawn from large_slope_step,
+  tilted about the lateral axis so that it runs downhill forward (the paper's case).
+- CS2-any: the same with the large slope tilted about a random horizontal axis. A seed gives the
+  same random draws in both (CS2 overrides the large slope's axis after drawing it), so CS2 and
+  CS2-any terrains of one seed differ only in the large slope's direction.
 """
 from __future__ import annotations
 
@@ -18,7 +22,10 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
 from lgrhp_core.terrain import ContactSurface, Terrain
 
-FAMILIES = ("flat", "CS1", "CS2")
+FAMILIES = ("flat", "CS1", "CS2", "CS2-any")
+#: axis angles (from +x) of the large slope per ``large_slope_downhill``: a tilt about +y by a
+#: positive slope leans the normal toward +x, i.e. lowers the front edge
+LARGE_SLOPE_AXIS_RAD = {"forward": np.pi / 2}
 
 # Extra patches beyond the last step so that a 3-step prediction horizon always has surfaces.
 PREDICTION_MARGIN_STEPS = 4
@@ -42,7 +49,7 @@ def tilted_patch(centre_xy: tuple[float, float], length_m: float, width_m: float
 
 def generate_terrain(family: str, seed: int, num_steps: int | None = None,
                      com_height_m: float = 0.8) -> Terrain:
-    """A seeded terrain of ``family`` ('flat', 'CS1', 'CS2') with ``num_steps`` steps (the
+    """A seeded terrain of ``family`` (:data:`FAMILIES`) with ``num_steps`` steps (the
     family's default when None). The goal is ``goal_distance_m`` ahead at ``com_height_m``."""
     cfg = load_config()["terrain"]
     if family not in cfg["families"]:
@@ -72,6 +79,8 @@ def generate_terrain(family: str, seed: int, num_steps: int | None = None,
                 if step == large_step:
                     slope = float(np.radians(rng.uniform(*fam["large_slope_deg"])))
             axis_angle = float(rng.uniform(0.0, 2 * np.pi)) if k > 0 else 0.0
+            if step == large_step and "large_slope_downhill" in fam:
+                axis_angle = float(LARGE_SLOPE_AXIS_RAD[fam["large_slope_downhill"]])
             index[(foot, k)] = len(surfaces)
             surfaces.append(tilted_patch((k * length, cy), length, width, slope, axis_angle, len(surfaces)))
     sequence = [(LEFT, index[(LEFT, 0)]), (RIGHT, index[(RIGHT, 0)])]

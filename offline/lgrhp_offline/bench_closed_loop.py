@@ -63,12 +63,12 @@ def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
     return out
 
 
-def walkable_cs2_seeds(path: Path = EVALUATION_DIR / "episodes.csv") -> list[int]:
-    """Held-out CS2 seeds whose window the 3-step-PH ground truth walks offline."""
+def walkable_cs2_seeds(family: str = "CS2", path: Path = EVALUATION_DIR / "episodes.csv") -> list[int]:
+    """Held-out seeds of a CS2 family whose window the 3-step-PH ground truth walks offline."""
     if not path.exists():
         return []
     with path.open() as f:
-        rows = [r for r in csv.DictReader(f) if r["family"] == "CS2" and r["method"].startswith("ground truth")]
+        rows = [r for r in csv.DictReader(f) if r["family"] == family and r["method"].startswith("ground truth")]
     return sorted(int(r["terrain"].split("_")[1]) for r in rows if r["outcome"] != "fail")
 
 
@@ -171,19 +171,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./lgrhp bench closed-loop", description=__doc__.split("\n\n")[0])
     parser.add_argument("--stand-seconds", type=float, default=10.0)
     parser.add_argument("--cs1-seeds", type=int, nargs="*", default=CS1_HELD_OUT)
-    parser.add_argument("--cs2", type=int, default=10, help="the first N held-out CS2 terrains the ground truth walks")
-    parser.add_argument("--cs2-seeds", type=int, nargs="*", help="these CS2 seeds instead")
+    parser.add_argument("--cs2", type=int, default=10,
+                        help="the first N held-out terrains of --cs2-family the ground truth walks")
+    parser.add_argument("--cs2-seeds", type=int, nargs="*", help="these seeds instead")
+    parser.add_argument("--cs2-family", default="CS2", choices=["CS2", "CS2-any"],
+                        help="the large-slope family (the committed table: CS2-any)")
     parser.add_argument("--methods", nargs="+", default=list(PLANNER_METHODS), choices=PLANNER_METHODS)
     parser.add_argument("--modes", nargs="+", default=["synchronized", "realtime"], choices=["synchronized", "realtime"])
     parser.add_argument("--out", type=Path, default=OUT_DIR)
     parser.add_argument("--fresh", action="store_true", help="forget the stored runs and start over")
     parser.add_argument("--redo", action="store_true", help="run the selected cases again, keep the other stored runs")
     args = parser.parse_args(argv)
-    cs2 = args.cs2_seeds if args.cs2_seeds is not None else walkable_cs2_seeds()[:args.cs2]
+    cs2 = args.cs2_seeds if args.cs2_seeds is not None else walkable_cs2_seeds(args.cs2_family)[:args.cs2]
     jobs = [("stand", None, None, None)]
     for method in args.methods:
         for mode in args.modes:
-            jobs += [("CS1", s, method, mode) for s in args.cs1_seeds] + [("CS2", s, method, mode) for s in cs2]
+            jobs += [("CS1", s, method, mode) for s in args.cs1_seeds] + [(args.cs2_family, s, method, mode) for s in cs2]
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "closed_loop.json"
     done = {} if args.fresh or not store.exists() else {r["case"]: r for r in json.loads(store.read_text())}

@@ -28,8 +28,8 @@ from lgrhp_offline.results import publish
 METHODS = ["baseline_ph1", "baseline_ph2", "baseline_ph3", "lgrhp_perfect"]
 
 
-def _terrain_list(cs1: int, cs2: int, seed0: int):
-    return [("CS1", seed0 + i) for i in range(cs1)] + [("CS2", seed0 + i) for i in range(cs2)]
+def _terrain_list(cs1: int, cs2: int, seed0: int, cs2_family: str = "CS2-any"):
+    return [("CS1", seed0 + i) for i in range(cs1)] + [(cs2_family, seed0 + i) for i in range(cs2)]
 
 
 def bench_terrain(family: str, seed: int, cycles: int, compiled: dict) -> list[dict]:
@@ -176,7 +176,7 @@ def method_table(rows: list[dict]) -> str:
     lines = ["| family | method | cycles | ONLINE | TIMEOUT | FAILED | median solve [s] | p90 [s] | max [s] | "
              "median solve / budget | p90 / budget | max / budget |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for family in ("CS1", "CS2"):
+    for family in sorted({r["family"] for r in rows}):
         for method in METHODS:
             sel = [r for r in rows if r["family"] == family and r["method"] == method]
             if not sel:
@@ -215,8 +215,9 @@ def plot(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for ax, family in zip(axes, ("CS1", "CS2")):
+    families = sorted({r["family"] for r in rows})
+    fig, axes = plt.subplots(1, len(families), figsize=(5.5 * len(families), 4), sharey=True, squeeze=False)
+    for ax, family in zip(axes[0], families):
         data = [[r["solve_time_s"] / r["budget_s"] for r in rows if r["family"] == family and r["method"] == m] for m in METHODS]
         ax.boxplot([d if d else [np.nan] for d in data], tick_labels=[m.replace("_", "\n") for m in METHODS])
         ax.axhline(1.0, color="r", lw=1, ls="--", label="budget")
@@ -233,7 +234,9 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="./lgrhp bench planner", description=__doc__.split("\n\n")[0])
     parser.add_argument("--cs1", type=int, default=4, help="CS1 terrains")
-    parser.add_argument("--cs2", type=int, default=4, help="CS2 terrains")
+    parser.add_argument("--cs2", type=int, default=4, help="large-slope terrains (of --cs2-family)")
+    parser.add_argument("--cs2-family", default="CS2-any", choices=["CS2", "CS2-any"],
+                        help="the large-slope family (the committed table: CS2-any)")
     parser.add_argument("--seed", type=int, default=100, help="first terrain seed")
     parser.add_argument("--cycles", type=int, default=8, help="cycles per terrain")
     parser.add_argument("--solver-cycles", type=int, default=4, help="cycles for the solver comparison (0: skip)")
@@ -253,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
             if rec.get("kind") == "terrain":
                 done.add((rec["family"], rec["seed"]))
                 rows.extend(rec["rows"])
-    todo = [t for t in _terrain_list(args.cs1, args.cs2, args.seed) if t not in done]
+    todo = [t for t in _terrain_list(args.cs1, args.cs2, args.seed, args.cs2_family) if t not in done]
     if todo:
         from lgrhp_planner.to.formulation import baseline, lgrhp
 

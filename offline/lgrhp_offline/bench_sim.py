@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sim-seconds", type=float, default=10.0)
     args = parser.parse_args(argv)
     flat = generate_terrain("flat", 0)
-    for terrain in (flat, generate_terrain("CS2", 0)):
+    for terrain in (flat, generate_terrain("CS2-any", 0)):
         print(f"MuJoCo step, {terrain.name} ({len(terrain.surfaces)} surfaces): {step_time_us(terrain):.0f} us")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -105,6 +105,24 @@ def rollout_terrain(task: TerrainTask) -> dict:
             "stop_reason": episode.stop_reason, "wall_s": time.time() - t0}
 
 
+#: the families of the data set and their seed counts when neither the command nor the manifest
+#: says (CS2-any, beyond the paper, only when asked for)
+DEFAULT_SEEDS = {"CS1": 100, "CS2": 100, "CS2-any": 0}
+
+
+def data_set_families(manifest_path: Path, given: dict[str, int | None]) -> dict[str, int]:
+    """{family: seed count}: the given counts, else the manifest's, else :data:`DEFAULT_SEEDS`
+    (a run for one family keeps the others' seeds in the manifest)."""
+    old = json.loads(manifest_path.read_text()).get("families", {}) if manifest_path.exists() else {}
+    out = {}
+    for family, default in DEFAULT_SEEDS.items():
+        n = given.get(family)
+        n = n if n is not None else len(old[family]["seeds"]) if family in old else default
+        if n:
+            out[family] = n
+    return out
+
+
 def write_manifest(out_dir: Path, families: dict[str, int], summaries: list[dict]) -> None:
     import casadi
 
@@ -141,13 +159,16 @@ def main(argv: list[str] | None = None) -> int:
     from lgrhp_offline.executors import LocalPoolExecutor
 
     parser = argparse.ArgumentParser(prog="./lgrhp datagen", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--cs1", type=int, default=100, help="CS1 terrain seeds 0..N-1 (80%% train)")
-    parser.add_argument("--cs2", type=int, default=100, help="CS2 terrain seeds 0..N-1 (80%% train)")
+    for family, default in DEFAULT_SEEDS.items():
+        parser.add_argument(f"--{family.lower()}", type=int, default=None,
+                            help=f"{family} terrain seeds 0..N-1 (80%% train; default: as many as the data set "
+                                 f"has, else {default})")
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=DATA_DIR)
     args = parser.parse_args(argv)
-    families = {"CS1": args.cs1, "CS2": args.cs2}
+    families = data_set_families(args.out / "manifest.json",
+                                 {f: getattr(args, f.lower().replace("-", "_")) for f in DEFAULT_SEEDS})
     tasks = [TerrainTask(f, s, str(args.out), args.max_cycles) for f, n in families.items() for s in range(n)
              if not is_test_seed(s) and not (args.out / f / f"shard_{s:05d}.npz").exists()]
     args.out.mkdir(parents=True, exist_ok=True)

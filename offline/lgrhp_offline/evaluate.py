@@ -233,7 +233,8 @@ def evaluate_terrain(task: tuple) -> dict:
     torch.set_num_threads(1)
     terrain_dict, checkpoints, out, max_cycles, wanted = task
     terrain = Terrain.from_dict(terrain_dict)
-    family = oracle_family(terrain.family)
+    # the tables' family: the terrain's own, or CS1's for a flat or custom terrain (as its oracle)
+    family = terrain.family if terrain.family in methods.PAPER_BASELINE_PREDICTION_STEPS else oracle_family(terrain.family)
     first, count = episode_window(terrain)
     last = first + min(count, max_cycles)
     start = window_start(terrain, first, Path(out) / "ground_truth", baseline(3).built)
@@ -243,7 +244,7 @@ def evaluate_terrain(task: tuple) -> dict:
         return result
     loops = []
     if methods.LGRHP in wanted:
-        oracle = load_oracle(checkpoint_path(family, checkpoints), family=family)
+        oracle = load_oracle(checkpoint_path(oracle_family(family), checkpoints), family=oracle_family(family))
         to_lg = lgrhp().built()
         loops.append((LG_RHP, RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)))
     if methods.BASELINE in wanted:
@@ -352,7 +353,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("terrains", nargs="*", type=Path, help="terrain files (default: the held-out seeds)")
     parser.add_argument("--cs1", type=int, default=100, help="CS1 seeds 0..N-1 (the test ones are used)")
     parser.add_argument("--cs2", type=int, default=100)
-    parser.add_argument("--families", nargs="+", default=["CS1", "CS2"])
+    parser.add_argument("--cs2-any", type=int, default=200, help="CS2-any seeds 0..N-1 (the test ones are used)")
+    parser.add_argument("--families", nargs="+", default=["CS1", "CS2", "CS2-any"])
     parser.add_argument("--limit", type=int, default=0, help="at most this many terrains per family (0: all)")
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
@@ -378,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
         terrains = [Terrain.load(p) for p in args.terrains]
     else:
         terrains = []
-        for family, n in (("CS1", args.cs1), ("CS2", args.cs2)):
+        for family, n in (("CS1", args.cs1), ("CS2", args.cs2), ("CS2-any", args.cs2_any)):
             if family in args.families:
                 seeds = [s for s in range(n) if is_test_seed(s)]
                 terrains += [generate_terrain(family, s) for s in (seeds[: args.limit] if args.limit else seeds)]

@@ -193,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     import os
 
     parser = argparse.ArgumentParser(prog="./lgrhp incremental", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--families", nargs="+", default=["CS2", "CS1"])
+    parser.add_argument("--families", nargs="+", default=["CS2-any", "CS1"])
     parser.add_argument("--iterations", type=int, default=4, help="at most this many retrainings")
     parser.add_argument("--epochs", type=int, default=300)
     parser.add_argument("--limit", type=int, default=0, help="only the first N training terrains (0: all)")

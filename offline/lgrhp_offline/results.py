@@ -26,6 +26,7 @@ headline numbers; `CHANGELOG.md` tells what was tried on the way.
 SECTIONS = {
     "evaluation": ("Offline evaluation: the paper's Tables I-V (held-out terrains)", EVALUATION_DIR / "tables.md"),
     "incremental-CS2": ("Incremental training, CS2 (Table VI)", INCREMENTAL_DIR / "CS2" / "table_vi.md"),
+    "incremental-CS2-any": ("Incremental training, CS2-any (Table VI)", INCREMENTAL_DIR / "CS2-any" / "table_vi.md"),
     "incremental-CS1": ("Incremental training, CS1 (Table VI)", INCREMENTAL_DIR / "CS1" / "table_vi.md"),
     "planner": ("Planner benchmark: TO solve time against the budget", BENCHMARK_DIR / "planner_bench.md"),
     "closed-loop": ("Closed loop through the graph (held-out terrains)", BENCHMARK_DIR / "closed_loop.md"),

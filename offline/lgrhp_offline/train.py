@@ -114,7 +114,7 @@ def train(x: np.ndarray, y: np.ndarray, groups: np.ndarray, family: str, manifes
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="./lgrhp train", description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", type=Path, default=DATA_DIR)
-    parser.add_argument("--families", nargs="+", default=["CS1", "CS2"])
+    parser.add_argument("--families", nargs="+", help="default: every family the data set has shards of")
     parser.add_argument("--epochs", type=int, default=300)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--no-mirror", action="store_true", help="train without the left/right mirror images")
@@ -124,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2, help="parallel validation rollouts")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    for family in args.families:
+    families = args.families or sorted(d.name for d in args.data.iterdir() if d.is_dir() and any(d.glob("shard_*.npz")))
+    for family in families:
         x, y, groups = load_samples(args.data, family, mirror=not args.no_mirror)
         command = (f"./lgrhp train --families {family} --seeds {' '.join(map(str, args.seeds))}"
                    + " --no-mirror" * args.no_mirror)

@@ -62,7 +62,7 @@ def test_cycle_start_surfaces_agree_with_the_initial_start():
 
 
 def test_tiny_incremental_run(tmp_path):
-    """Iteration 0 on two CS2 training terrains: rollouts recorded, a Table VI row written."""
+    """Iteration 0 on two CS2-any training terrains: rollouts recorded, a Table VI row written."""
     import shutil
 
     from lgrhp_offline.incremental import main
@@ -70,12 +70,12 @@ def test_tiny_incremental_run(tmp_path):
 
     ckpt = tmp_path / "checkpoints"
     ckpt.mkdir()
-    shutil.copy(CHECKPOINT_DIR / "oracle_CS2.pt", ckpt / "oracle_CS2.pt")
-    assert main(["--families", "CS2", "--limit", "2", "--iterations", "0", "--workers", "1",
+    shutil.copy(CHECKPOINT_DIR / "oracle_CS2-any.pt", ckpt / "oracle_CS2-any.pt")
+    assert main(["--families", "CS2-any", "--limit", "2", "--iterations", "0", "--workers", "1",
                  "--out", str(tmp_path / "inc"), "--checkpoints", str(ckpt)]) == 0
-    rows = json.loads((tmp_path / "inc" / "CS2" / "table_vi.json").read_text())
+    rows = json.loads((tmp_path / "inc" / "CS2-any" / "table_vi.json").read_text())
     assert len(rows) == 1 and rows[0]["iteration"] == 0 and rows[0]["terrains"] == 2
-    rollouts = sorted((tmp_path / "inc" / "CS2" / "iter_00" / "rollouts").glob("*.json"))
+    rollouts = sorted((tmp_path / "inc" / "CS2-any" / "iter_00" / "rollouts").glob("*.json"))
     assert [p.stem for p in rollouts] == ["00000", "00001"]
     for p in rollouts:
         r = json.loads(p.read_text())

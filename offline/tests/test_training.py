@@ -36,7 +36,7 @@ def test_tiny_end_to_end(tmp_path):
 
 
 def test_several_seeds_keep_the_one_that_walks_the_most_validation_episodes(tmp_path):
-    """Two seeds on four committed CS2 terrains (3 and 13 are validation seeds): each candidate's
+    """Two seeds on four committed CS2-any terrains (3 and 13 are validation seeds): each candidate's
     LG-RHP rollouts are counted, the kept oracle is the best by (episodes, validation loss)."""
     import json
     import shutil
@@ -45,19 +45,19 @@ def test_several_seeds_keep_the_one_that_walks_the_most_validation_episodes(tmp_
     from lgrhp_offline.train import main
 
     data = tmp_path / "data"
-    (data / "CS2").mkdir(parents=True)
+    (data / "CS2-any").mkdir(parents=True)
     for seed in (0, 1, 3, 13):
-        shutil.copy(DATA_DIR / "CS2" / f"shard_{seed:05d}.npz", data / "CS2")
+        shutil.copy(DATA_DIR / "CS2-any" / f"shard_{seed:05d}.npz", data / "CS2-any")
     shutil.copy(DATA_DIR / "manifest.json", data)
     out = tmp_path / "ckpt"
-    assert main(["--data", str(data), "--families", "CS2", "--seeds", "0", "1", "--epochs", "3",
+    assert main(["--data", str(data), "--families", "CS2-any", "--seeds", "0", "1", "--epochs", "3",
                  "--workers", "1", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["oracle_CS2.json", "oracle_CS2.pt"]  # candidates removed
-    meta = json.loads((out / "oracle_CS2.json").read_text())
+    assert sorted(p.name for p in out.iterdir()) == ["oracle_CS2-any.json", "oracle_CS2-any.pt"]  # candidates removed
+    meta = json.loads((out / "oracle_CS2-any.json").read_text())
     selection = meta["seed_selection"]
-    assert sorted(selection) == ["0", "1"] and meta["command"] == "./lgrhp train --families CS2 --seeds 0 1"
+    assert sorted(selection) == ["0", "1"] and meta["command"] == "./lgrhp train --families CS2-any --seeds 0 1"
     for record in selection.values():
         assert record["episodes"] == 2 and 0 <= record["succeeded"] <= 2 and record["ground_truth_walks"] <= 2
     best = min(selection, key=lambda s: (-selection[s]["succeeded"], selection[s]["val_loss"]))
     assert meta["seed"] == int(best) and meta["val_loss_best"] == selection[best]["val_loss"]
-    assert load_oracle(out / "oracle_CS2.pt", family="CS2").metadata["seed"] == int(best)
+    assert load_oracle(out / "oracle_CS2-any.pt", family="CS2-any").metadata["seed"] == int(best)

@@ -33,14 +33,17 @@ class CheckpointError(RuntimeError):
     """A missing, corrupt or mismatched oracle checkpoint."""
 
 
-#: the families with an oracle of their own; a terrain of another family (flat, a custom file)
-#: is served by the CS1 oracle, trained on moderate slopes
-ORACLE_FAMILIES = ("CS1", "CS2")
+#: which family's oracle serves the terrains of a family: CS2 (the paper's downhill-forward large
+#: slope) is served by the oracle trained on CS2-any (any direction, forward included) until a
+#: CS2 data set is generated; a terrain of another family (flat, a custom file) by the CS1 oracle,
+#: trained on moderate slopes
+ORACLE_OF_FAMILY = {"CS1": "CS1", "CS2": "CS2-any", "CS2-any": "CS2-any"}
+ORACLE_FAMILIES = tuple(sorted(set(ORACLE_OF_FAMILY.values())))
 
 
 def oracle_family(terrain_family: str) -> str:
     """The family whose oracle serves a terrain of ``terrain_family``."""
-    return terrain_family if terrain_family in ORACLE_FAMILIES else "CS1"
+    return ORACLE_OF_FAMILY.get(terrain_family, "CS1")
 
 
 def checkpoint_for_terrain(terrain_family: str, directory: str | Path = CHECKPOINT_DIR) -> Path:

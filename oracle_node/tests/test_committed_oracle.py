@@ -6,8 +6,7 @@ from pathlib import Path
 from lgrhp_core.cycle import FAILED
 from lgrhp_core.terrain import Terrain
 from lgrhp_offline.datagen import is_test_seed
-from lgrhp_offline.train import CHECKPOINT_DIR
-from lgrhp_oracle.model import load_oracle
+from lgrhp_oracle.model import CHECKPOINT_DIR, load_oracle
 from lgrhp_oracle.predict import oracle_provider
 from lgrhp_planner.checker import check_plan, violations
 from lgrhp_planner.rhp import RhpLoop

@@ -21,9 +21,16 @@ terrain:
   families:
     flat: {num_steps: 10, slope_deg: [0.0, 0.0]}
     CS1: {num_steps: 28, slope_deg: [5.0, 12.0]}
+    # the paper's CS2: one large slope tilted about the lateral axis, its front edge lowered
+    # (downhill forward, the authors' Y_positive patches); evaluated on the cycles around it
+    # (3 before its landing, it, 2 after)
     CS2: {num_steps: 12, slope_deg: [5.0, 12.0], large_slope_deg: [17.0, 25.0], large_slope_step: [4, 7],
-          # evaluated on the cycles around the large slope (3 before its landing, it, 2 after)
-          window_cycles: 6, window_cycles_before: 3}
+          large_slope_downhill: forward, window_cycles: 6, window_cycles_before: 3}
+    # beyond the paper: the large slope tilted about any horizontal axis (a quarter of them run
+    # outward, away from the other foot); the same seed gives the same terrain as CS2 but for
+    # the large slope's axis
+    CS2-any: {num_steps: 12, slope_deg: [5.0, 12.0], large_slope_deg: [17.0, 25.0], large_slope_step: [4, 7],
+              window_cycles: 6, window_cycles_before: 3}
 
 planner:
   knots_per_phase: 8
@@ -39,7 +46,7 @@ planner:
                                        # neighbouring patch's wall (closed loop; the data set was made with 0)
   local_objective_weight: 1.0e4
   goal_weight: 1.0
-  lgrhp_eps: {CS1: 0.6, CS2: 0.15, flat: 0.6, custom: 0.6}
+  lgrhp_eps: {CS1: 0.6, CS2: 0.15, CS2-any: 0.15, flat: 0.6, custom: 0.6}
   solver: ipopt
   ipopt:
     linear_solver: mumps

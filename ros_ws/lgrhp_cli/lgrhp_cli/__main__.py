@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from lgrhp_core.methods import LGRHP, PLANNER_METHODS
+from lgrhp_core.terrain_gen import FAMILIES
 from lgrhp_ros.launch import launch, new_run_name, repo_root, ros_arg_list, ros_args
 
 
@@ -237,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
 
     run = sub.add_parser("run", help="run the node graph on a terrain, record a bag, print a summary")
     run.add_argument("--terrain", help="terrain JSON file (default: a generated one)")
-    run.add_argument("--family", default="CS1", choices=["flat", "CS1", "CS2"], help="generated terrain family")
+    run.add_argument("--family", default="CS1", choices=FAMILIES, help="generated terrain family")
     run.add_argument("--seed", type=int, default=0, help="generated terrain seed")
     run.add_argument("--method", default=LGRHP, choices=PLANNER_METHODS, help="planner method")
     run.add_argument("--prediction-steps", type=int, default=1, help="baseline prediction horizon [steps]")
