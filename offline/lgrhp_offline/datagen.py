@@ -46,7 +46,6 @@ def is_validation_seed(seed: int) -> bool:
 class TerrainTask:
     family: str
     seed: int
-    out_dir: str
     max_cycles: int
 
 
@@ -86,8 +85,9 @@ def write_shard(path: Path, cols: dict[str, list]) -> None:
     tmp.rename(path)
 
 
-def rollout_terrain(task: TerrainTask) -> dict:
-    """Roll out the ground truth on one terrain and write its shard; returns a summary."""
+def rollout_terrain(task: TerrainTask) -> tuple[dict, dict[str, list]]:
+    """Roll out the ground truth on one terrain; returns (summary, the shard's sample columns):
+    the caller writes the shard, so a worker on another machine needs no shared disk."""
     import casadi  # noqa: F401 - imported first in the worker: keeps the solver's threads to itself
 
     from lgrhp_core.terrain_gen import generate_terrain
@@ -100,9 +100,8 @@ def rollout_terrain(task: TerrainTask) -> dict:
     cycles = min(task.max_cycles, terrain.episode_steps, terrain.num_steps - NEXT_SURFACES + 1)
     episode = loop.run_episode(terrain, max_cycles=cycles)
     cols = episode_samples(terrain, episode)
-    write_shard(Path(task.out_dir) / task.family / f"shard_{task.seed:05d}.npz", cols)
-    return {"family": task.family, "seed": task.seed, "samples": len(cols["cycle"]), "failed": episode.failed,
-            "stop_reason": episode.stop_reason, "wall_s": time.time() - t0}
+    return ({"family": task.family, "seed": task.seed, "samples": len(cols["cycle"]), "failed": episode.failed,
+             "stop_reason": episode.stop_reason, "wall_s": time.time() - t0}, cols)
 
 
 #: the families of the data set and their seed counts when neither the command nor the manifest
@@ -156,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
-    from lgrhp_offline.executors import LocalPoolExecutor
+    from lgrhp_offline.executors import add_executor_arguments, make_executor
 
     parser = argparse.ArgumentParser(prog="./lgrhp datagen", description=__doc__.split("\n\n")[0])
     for family, default in DEFAULT_SEEDS.items():
@@ -164,18 +163,19 @@ def main(argv: list[str] | None = None) -> int:
                             help=f"{family} terrain seeds 0..N-1 (80%% train; default: as many as the data set "
                                  f"has, else {default})")
     parser.add_argument("--max-cycles", type=int, default=28)
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    add_executor_arguments(parser, os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=DATA_DIR)
     args = parser.parse_args(argv)
     families = data_set_families(args.out / "manifest.json",
                                  {f: getattr(args, f.lower().replace("-", "_")) for f in DEFAULT_SEEDS})
-    tasks = [TerrainTask(f, s, str(args.out), args.max_cycles) for f, n in families.items() for s in range(n)
+    tasks = [TerrainTask(f, s, args.max_cycles) for f, n in families.items() for s in range(n)
              if not is_test_seed(s) and not (args.out / f / f"shard_{s:05d}.npz").exists()]
     args.out.mkdir(parents=True, exist_ok=True)
     summaries = []
     samples = 0
     with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
-        for summary in LocalPoolExecutor(args.workers).map_unordered(rollout_terrain, tasks):
+        for summary, cols in make_executor(args.workers, args.scheduler).map_unordered(rollout_terrain, tasks):
+            write_shard(args.out / summary["family"] / f"shard_{summary['seed']:05d}.npz", cols)
             summaries.append(summary)
             samples += summary["samples"]
             bar.update(1)

@@ -346,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
     from lgrhp_core.terrain import Terrain
     from lgrhp_core.terrain_gen import generate_terrain
     from lgrhp_offline.datagen import is_test_seed
-    from lgrhp_offline.executors import LocalPoolExecutor
+    from lgrhp_offline.executors import add_executor_arguments, make_executor
     from lgrhp_oracle.model import CHECKPOINT_DIR
 
     parser = argparse.ArgumentParser(prog="./lgrhp evaluate", description=__doc__.split("\n\n")[0])
@@ -359,9 +359,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-cycles", type=int, default=28)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--out", type=Path, default=EVALUATION_DIR)
-    parser.add_argument("--workers", type=int, default=1,
-                        help="terrains evaluated in parallel (the committed tables use 1: two workers on 2 cores "
-                             "finish twice as fast but measured ~20%% longer solve times)")
+    add_executor_arguments(parser, 1,
+                           "terrains evaluated in parallel (the committed tables use 1: two workers on 2 cores "
+                           "finish twice as fast but measured ~20%% longer solve times)")
     parser.add_argument("--methods", nargs="+", choices=methods.EVALUATED_METHODS,
                         default=[methods.LGRHP, methods.BASELINE],
                         help=f"ground-truth: the {GROUND_TRUTH} as well (the ceiling; ~10 s per cycle)")
@@ -389,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
     # per terrain, in the given order (the tables do not depend on which worker finished first)
     by_name = {}
     with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
-        for result in LocalPoolExecutor(args.workers, spawn=True).map_unordered(evaluate_terrain, tasks):
+        for result in make_executor(args.workers, args.scheduler, spawn=True).map_unordered(evaluate_terrain, tasks):
             by_name[result["terrain"]] = result
             bar.update(1)
     episodes: dict = {}

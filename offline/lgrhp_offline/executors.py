@@ -1,4 +1,14 @@
-"""Where data-generation tasks run. A cluster executor only has to offer the same ``map``."""
+"""Where the long offline jobs run: a local process pool (the default), or a running Dask
+cluster (``--scheduler ADDRESS``). Both offer the same ``map_unordered``; the tasks are pure
+functions of their argument that return their results (the caller writes the files), so the
+results do not depend on the executor, and the workers need only the project installed.
+
+A cluster, for example on loopback or a LAN (see the README, "Scale-out"):
+
+    .venv/bin/dask scheduler --host 127.0.0.1 --port 8786
+    .venv/bin/dask worker tcp://127.0.0.1:8786 --nworkers 2 --nthreads 1
+    ./lgrhp datagen --cs2 500 --scheduler tcp://127.0.0.1:8786
+"""
 from __future__ import annotations
 
 import multiprocessing
@@ -7,6 +17,9 @@ from typing import Callable, Iterable, Iterator, Protocol, TypeVar
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+#: how often a task that raised (or whose worker was lost) is run again on a Dask cluster
+DASK_RETRIES = 2
 
 
 class TaskExecutor(Protocol):
@@ -33,3 +46,37 @@ class LocalPoolExecutor:
             futures = [pool.submit(fn, t) for t in tasks]
             for f in as_completed(futures):
                 yield f.result()
+
+
+class DaskExecutor:
+    """Tasks on a running Dask cluster (``distributed``). A task that raises is retried
+    :data:`DASK_RETRIES` times; the scheduler reschedules the tasks of a worker that is lost.
+    Workers must import the project (the tasks are module-level functions of ``lgrhp_*``)."""
+
+    def __init__(self, address: str, retries: int = DASK_RETRIES) -> None:
+        self.address = address
+        self.retries = retries
+
+    def map_unordered(self, fn, tasks):
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+
+        tasks = list(tasks)
+        if not tasks:
+            return
+        with Client(self.address) as client:
+            futures = client.map(fn, tasks, pure=False, retries=self.retries)
+            for f in dask_completed(futures):
+                yield f.result()
+
+
+def make_executor(workers: int, scheduler: str | None = None, spawn: bool = False) -> TaskExecutor:
+    """The Dask cluster at ``scheduler`` if given, else a local pool of ``workers``."""
+    return DaskExecutor(scheduler) if scheduler else LocalPoolExecutor(workers, spawn=spawn)
+
+
+def add_executor_arguments(parser, workers_default: int, workers_help: str = "local worker processes") -> None:
+    parser.add_argument("--workers", type=int, default=workers_default, help=workers_help)
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run the tasks on the Dask cluster of this scheduler (e.g. tcp://127.0.0.1:8786) "
+                             "instead of the local pool")

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_offline.datagen import DATA_DIR, episode_samples, write_shard
+from lgrhp_offline.executors import add_executor_arguments
 from lgrhp_offline.paths import INCREMENTAL_DIR
 from lgrhp_offline.results import publish
 from lgrhp_offline.rollouts import training_seeds, window_rollout
@@ -77,8 +78,10 @@ def recovery_episode(terrain, start, ground_truth: dict, loop):
     return episode
 
 
-def rollout_and_recover(task: RolloutTask) -> dict:
-    """One training terrain: the LG-RHP rollout and, if it failed, its recovery cycles."""
+def rollout_and_recover(task: RolloutTask) -> tuple[dict, dict | None]:
+    """One training terrain: the LG-RHP rollout and, if it failed, its recovery cycles.
+    Returns (summary, the recovery samples' columns or None); the caller writes them
+    (:func:`_finish`). The worker reads the checkpoint and the data set from their paths."""
     from lgrhp_planner.rhp import RhpLoop
     from lgrhp_planner.to.formulation import baseline
 
@@ -86,7 +89,7 @@ def rollout_and_recover(task: RolloutTask) -> dict:
     terrain, ground_truth, summary, episode = window_rollout(task.family, task.seed, Path(task.checkpoint),
                                                              Path(task.data_dir))
     if episode is None:
-        return _finish(task, summary, None)
+        return summary, None
     cols = None
     if episode.failed:
         base = baseline(3).built()
@@ -103,14 +106,14 @@ def rollout_and_recover(task: RolloutTask) -> dict:
         summary.update(recovery_samples=len(cols["cycle"]) if cols else 0,
                        recovery_stops=[rec.stop_reason for rec in recoveries])
     summary["wall_s"] = time.time() - t0
-    return _finish(task, summary, cols)
+    return summary, cols
 
 
-def _finish(task: RolloutTask, summary: dict, cols: dict | None) -> dict:
-    it_dir = Path(task.iteration_dir)
+def _finish(it_dir: Path, summary: dict, cols: dict | None) -> dict:
+    seed = int(summary["seed"])
     if cols and cols["cycle"]:
-        write_shard(it_dir / "recovery" / f"shard_{task.seed:05d}.npz", cols)
-    out = it_dir / "rollouts" / f"{task.seed:05d}.json"
+        write_shard(it_dir / "recovery" / f"shard_{seed:05d}.npz", cols)
+    out = it_dir / "rollouts" / f"{seed:05d}.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(summary) + "\n")  # written last: its presence marks the task done
     return summary
@@ -142,17 +145,19 @@ def train_iteration(family: str, data_dir: Path, family_dir: Path, iteration: in
     return ckpt
 
 
-def run_iteration(family: str, data_dir: Path, it_dir: Path, workers: int, limit: int = 0) -> dict:
+def run_iteration(family: str, data_dir: Path, it_dir: Path, workers: int, limit: int = 0,
+                  scheduler: str | None = None) -> dict:
     from tqdm import tqdm
 
-    from lgrhp_offline.executors import LocalPoolExecutor
+    from lgrhp_offline.executors import make_executor
 
     seeds = training_seeds(data_dir, family)
     seeds = seeds[:limit] if limit else seeds
     done = {int(p.stem) for p in (it_dir / "rollouts").glob("*.json")}
     tasks = [RolloutTask(family, s, str(it_dir / "oracle.pt"), str(it_dir), str(data_dir)) for s in seeds if s not in done]
     with tqdm(total=len(seeds), initial=len(seeds) - len(tasks), desc=f"{family} {it_dir.name}", unit="terrain") as bar:
-        for _ in LocalPoolExecutor(workers, spawn=True).map_unordered(rollout_and_recover, tasks):
+        for summary, cols in make_executor(workers, scheduler, spawn=True).map_unordered(rollout_and_recover, tasks):
+            _finish(it_dir, summary, cols)
             bar.update(1)
     rollouts = [json.loads(p.read_text()) for p in sorted((it_dir / "rollouts").glob("*.json"))]
     rolled = [r for r in rollouts if "success" in r]
@@ -197,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--iterations", type=int, default=4, help="at most this many retrainings")
     parser.add_argument("--epochs", type=int, default=300)
     parser.add_argument("--limit", type=int, default=0, help="only the first N training terrains (0: all)")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    add_executor_arguments(parser, os.cpu_count() or 1)
     parser.add_argument("--data", type=Path, default=DATA_DIR)
     parser.add_argument("--out", type=Path, default=INCREMENTAL_DIR)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
@@ -212,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         for iteration in range(args.iterations + 1):
             it_dir = family_dir / f"iter_{iteration:02d}"
             train_iteration(family, args.data, family_dir, iteration, args.epochs)
-            rows.append(run_iteration(family, args.data, it_dir, args.workers, args.limit))
+            rows.append(run_iteration(family, args.data, it_dir, args.workers, args.limit, args.scheduler))
             print(write_table(family_dir, rows), flush=True)
             best = max(rows[:-1], key=lambda r: r["success_rate"], default=None)
             if best is not None and rows[-1]["success_rate"] <= best["success_rate"]:

@@ -46,18 +46,18 @@ def _validation_window(task: tuple) -> dict:
     return window_rollout(family, seed, Path(checkpoint), Path(data_dir), whole_window=True)[2]
 
 
-def validation_episodes(checkpoint: Path, family: str, data_dir: Path, workers: int) -> dict:
+def validation_episodes(checkpoint: Path, family: str, data_dir: Path, workers: int, scheduler: str | None = None) -> dict:
     """The oracle's LG-RHP episodes on the validation terrains (training seeds held out by
     :func:`lgrhp_offline.datagen.is_validation_seed`), each walked to the end of its window as the
     evaluation does: {"episodes", "succeeded", "ground_truth_walks"}."""
     from tqdm import tqdm
 
-    from lgrhp_offline.executors import LocalPoolExecutor
+    from lgrhp_offline.executors import make_executor
 
     tasks = [(family, s, str(checkpoint), str(data_dir)) for s in training_seeds(data_dir, family) if is_validation_seed(s)]
     rolled = []
     with tqdm(total=len(tasks), desc=f"{family} validation episodes", unit="terrain") as bar:
-        for summary in LocalPoolExecutor(workers, spawn=True).map_unordered(_validation_window, tasks):
+        for summary in make_executor(workers, scheduler, spawn=True).map_unordered(_validation_window, tasks):
             if "success" in summary:
                 rolled.append(summary)
             bar.update(1)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_offline.datagen import DATA_DIR, is_validation_seed
+from lgrhp_offline.executors import add_executor_arguments
 from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, mirrored_sample, output_targets
 from lgrhp_oracle.model import CHECKPOINT_DIR, Oracle, checkpoint_path, make_network, manifest_hash
 
@@ -121,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0],
                         help="torch and shuffling seeds; with several, keep the oracle whose LG-RHP walks the most "
                              "validation episodes (offline rollouts, about 1 min per seed and family on 2 workers)")
-    parser.add_argument("--workers", type=int, default=2, help="parallel validation rollouts")
+    add_executor_arguments(parser, 2, "parallel validation rollouts")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     families = args.families or sorted(d.name for d in args.data.iterdir() if d.is_dir() and any(d.glob("shard_*.npz")))
@@ -156,7 +157,7 @@ def _validation_episodes(oracle: Oracle, family: str, args: argparse.Namespace) 
     path = args.out / f"oracle_{family}_seed{oracle.metadata['seed']}.pt"
     oracle.save(path)
     try:
-        episodes = validation_episodes(path, family, args.data, args.workers)
+        episodes = validation_episodes(path, family, args.data, args.workers, args.scheduler)
     finally:
         path.unlink()
     print(f"{family} seed {oracle.metadata['seed']}: LG-RHP walks {episodes['succeeded']} of {episodes['episodes']} "
