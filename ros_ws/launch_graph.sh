@@ -13,6 +13,11 @@
 #   - --duration SEC have passed                            -> exit 0
 #   - a node exits with status 0 (it finished its job)      -> exit 0
 #   - a node exits with an error: it is named on stderr     -> exit 1
+# Each stopped node's exit status is logged ("stopped NAME: exit status N").
+#
+# If this script itself dies (even by SIGKILL), its nodes get SIGTERM from the kernel
+# (PR_SET_PDEATHSIG, set by setpriv here and again by each node's start-up,
+# lgrhp_ros.runtime), stop cleanly and leave no orphan.
 set -u
 
 run_dir="" domain_id="" duration=""
@@ -37,7 +42,12 @@ export ROS_DOMAIN_ID="$domain_id"
 export ROS_LOG_DIR="$run_dir/logs"
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export PYTHONUNBUFFERED=1
+export LGRHP_LAUNCHER_PID=$$
 unset ROS_STATIC_PEERS
+
+# the children's death signal when this script dies (util-linux setpriv; the nodes set it too)
+die_with_me=()
+command -v setpriv >/dev/null && die_with_me=(setpriv --pdeathsig TERM --)
 
 declare -A pid_of name_of
 names=()
@@ -49,7 +59,7 @@ for spec in "$@"; do
     log "bad node spec '$spec' (expected NAME=COMMAND)"; exit 2
   fi
   # setsid: each node leads its own process group, so stopping it reaches its children too
-  setsid bash -c "exec $cmd" >"$run_dir/logs/$name.log" 2>&1 </dev/null &
+  setsid "${die_with_me[@]}" bash -c "exec $cmd" >"$run_dir/logs/$name.log" 2>&1 </dev/null &
   pid_of[$name]=$!
   name_of[$!]=$name
   names+=("$name")
@@ -77,10 +87,14 @@ stop_all() {
     [ $any = 0 ] && break
     [ "$sig" != KILL ] && log "nodes still running after SIG$sig, escalating"
   done
-  # reap, and make sure no grandchild survived its group
+  # reap (logging each node's exit status), and make sure no grandchild survived its group
+  local code
   for name in "${names[@]}"; do
     kill -s KILL -- "-${pid_of[$name]}" 2>/dev/null
+    [ "$name" = "${done_name:-}" ] && continue
     wait "${pid_of[$name]}" 2>/dev/null
+    code=$?
+    log "stopped $name: exit status $code"
   done
 }
 
@@ -90,7 +104,7 @@ trap 'on_signal TERM 143' TERM
 
 timer_pid=""
 if [ -n "$duration" ]; then
-  ( sleep "$duration" ) &
+  "${die_with_me[@]}" sleep "$duration" &
   timer_pid=$!
 fi
 
@@ -105,6 +119,7 @@ while :; do
   [ -n "$finished" ] || continue
   name=${name_of[$finished]:-}
   [ -n "$name" ] || continue
+  done_name=$name
   if [ "$status" -eq 0 ]; then
     log "node '$name' finished, stopping the graph"
     [ -n "$timer_pid" ] && kill "$timer_pid" 2>/dev/null

@@ -7,6 +7,9 @@ SIGTERM, or the node raising SystemExit with its exit status). Node defaults com
 """
 from __future__ import annotations
 
+import ctypes
+import os
+import signal
 import sys
 from typing import Callable
 
@@ -37,6 +40,19 @@ def declare_parameters(node, node_name: str | None = None) -> dict:
     return {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
 
 
+def die_with_the_launcher() -> None:
+    """Started by ros_ws/launch_graph.sh (``LGRHP_LAUNCHER_PID``): ask the kernel for SIGTERM when
+    the launcher dies (PR_SET_PDEATHSIG), and stop at once if it is already gone, so that no node
+    outlives its supervisor, however that ends."""
+    launcher = os.environ.get("LGRHP_LAUNCHER_PID")
+    if not launcher or not sys.platform.startswith("linux"):
+        return
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != int(launcher):
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False) -> int:
     """Create the node with ``make_node()`` (its class) after rclpy.init, spin it, and return an
     exit code.
@@ -50,6 +66,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
     SIGTERM too), before the context shuts down, e.g. to finalise a file.
     """
     rclpy.init(args=sys.argv if args is None else args)
+    die_with_the_launcher()  # after init: rclpy's SIGTERM handler stops the node cleanly
     node = None
     code = 0
     try:
@@ -69,6 +86,12 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
         pass
     except SystemExit as exc:
         code = int(exc.code or 0)
+    except Exception:  # noqa: BLE001 - re-raised unless the node was being stopped
+        # a SIGINT / SIGTERM shuts the context down while the node works (a planner mid-solve):
+        # its next publish fails, which is the stop, not a crash
+        if rclpy.ok():
+            raise
+        print(f"[{getattr(node, 'get_name', lambda: 'node')()}] stopped while working", file=sys.stderr, flush=True)
     finally:
         if node is not None:
             close = getattr(node, "close", None)
