@@ -72,3 +72,15 @@ def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
     start.cycle = 5
     start_pub.publish(cycle_start_to_msg(start))
     assert _spin_until(rcl_node, lambda: answers, 30) and answers[0].cycle == 5
+
+    # a new episode: its first cycle start arrives before its terrain. The oracle holds it and
+    # answers once that terrain is there, on it (not on the old one)
+    answers.clear()
+    nxt = generate_terrain("CS1", 9)
+    early = initial_start(nxt)
+    start_pub.publish(cycle_start_to_msg(early, terrain_name=nxt.name))
+    assert not _spin_until(rcl_node, lambda: answers, 1.5)
+    terrain_pub.publish(terrain_to_msg(nxt))
+    assert _spin_until(rcl_node, lambda: answers, 30), oracle.log_path.read_text()
+    assert answers[0].terrain_name == nxt.name and answers[0].cycle == early.cycle
+    assert nxt.surface(early.next_surface_ids[0]).contains(xyz(answers[0].contact_pos_w), tol_m=1e-6)

@@ -79,8 +79,8 @@ def test_lgrhp_planner_node_rejects_a_nan_objective(processes, rcl_node):
     _spin_until(rcl_node, lambda: pub.get_subscription_count() > 0 and answer.get_subscription_count() > 0, 60, "the planner")
     pub.publish(terrain_to_msg(generate_terrain("CS1", 1)))
     _spin_until(rcl_node, lambda: starts, 60, "a cycle start")
-    assert starts[0].cycle == 0 and starts[0].time_budget_s > 0
-    obj = LocalObjective(cycle=starts[0].cycle, swing_foot=starts[0].swing_foot)
+    assert starts[0].cycle == 0 and starts[0].time_budget_s > 0 and starts[0].terrain_name == "CS1_00001"
+    obj = LocalObjective(cycle=starts[0].cycle, swing_foot=starts[0].swing_foot, terrain_name=starts[0].terrain_name)
     obj.target_state.com_pos_w.x = float("nan")
     obj.phase_durations_s = [0.2, 0.8, 0.2]
     answer.publish(obj)

@@ -5,6 +5,7 @@
 # header.frame_id = "world".
 std_msgs/Header header
 
+string terrain_name                # the terrain the cycle plans on (Terrain.name): a node answers only on it
 uint32 cycle                       # cycle index within the episode, from 0
 uint8 swing_foot                   # CycleReport.LEFT or CycleReport.RIGHT: the foot that swings
 

@@ -4,6 +4,7 @@
 # header.stamp: the simulated time it was published; header.frame_id = "world"
 std_msgs/Header header
 
+string terrain_name                 # the CycleStart.terrain_name this answers (Terrain.name)
 uint32 cycle                        # the CycleStart.cycle this answers
 uint8 swing_foot                    # CycleReport.LEFT or CycleReport.RIGHT
 

@@ -97,7 +97,7 @@ def state_from_msg(msg) -> np.ndarray:
     return np.concatenate([xyz(msg.com_pos_w), xyz(msg.com_vel_w), xyz(msg.ang_mom_w)])
 
 
-def cycle_start_to_msg(start, stamp=None):
+def cycle_start_to_msg(start, stamp=None, terrain_name: str = ""):
     from lgrhp_core import LEFT, RIGHT
     from lgrhp_msgs.msg import CycleStart as CycleStartMsg
 
@@ -106,7 +106,7 @@ def cycle_start_to_msg(start, stamp=None):
                         left_surface_id=int(start.foot_surface_ids[LEFT]), right_surface_id=int(start.foot_surface_ids[RIGHT]),
                         next_surface_ids=[int(s) for s in start.next_surface_ids], time_budget_s=float(start.time_budget_s),
                         goal_com_pos_w=point(start.goal_com_pos_w), deadline=s_to_stamp(start.deadline_s),
-                        deviation_scale=float(start.deviation_scale))
+                        deviation_scale=float(start.deviation_scale), terrain_name=terrain_name)
     msg.header.frame_id = "world"
     msg.header.stamp = stamp if stamp is not None else s_to_stamp(start.stamp_s)
     return msg
@@ -125,7 +125,7 @@ def cycle_start_from_msg(msg):
 
 
 def objective_to_msg(cycle: int, swing_foot: int, objective, surface, inference_time_s: float, stamp=None,
-                     deadline_s: float = 0.0):
+                     deadline_s: float = 0.0, terrain_name: str = ""):
     from lgrhp_msgs.msg import LocalObjective as LocalObjectiveMsg
 
     a1, a2 = surface.coords_from_point(objective.contact_pos_w)
@@ -133,7 +133,8 @@ def objective_to_msg(cycle: int, swing_foot: int, objective, surface, inference_
                             contact_pos_w=point(objective.contact_pos_w), target_surface_id=int(surface.surface_id),
                             a1=float(a1), a2=float(a2),
                             phase_durations_s=[float(t) for t in objective.phase_durations_s],
-                            inference_time_s=float(inference_time_s), deadline=s_to_stamp(deadline_s))
+                            inference_time_s=float(inference_time_s), deadline=s_to_stamp(deadline_s),
+                            terrain_name=terrain_name)
     msg.header.frame_id = "world"
     if stamp is not None:
         msg.header.stamp = stamp

@@ -30,6 +30,7 @@ SECTIONS = {
     "incremental-CS1": ("Incremental training, CS1 (Table VI)", INCREMENTAL_DIR / "CS1" / "table_vi.md"),
     "planner": ("Planner benchmark: TO solve time against the budget", BENCHMARK_DIR / "planner_bench.md"),
     "closed-loop": ("Closed loop through the graph (held-out terrains)", BENCHMARK_DIR / "closed_loop.md"),
+    "soak": ("Soak: one graph, many episodes (memory and file descriptors per node)", BENCHMARK_DIR / "soak.md"),
 }
 
 

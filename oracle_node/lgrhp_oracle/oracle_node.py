@@ -7,7 +7,9 @@ It loads the checkpoint of the terrain's family when a terrain arrives (paramete
 to the cycle starts, so a planner that waits for a listener knows the oracle is ready. Bad
 input (NaN state, unknown surface, no terrain or checkpoint yet) is logged and gets no
 objective; the node keeps running. Each objective carries its cycle's deadline (copied from the
-cycle start) and is stamped with the node's clock (simulated time with ``use_sim_time``).
+cycle start) and the terrain's name, and is stamped with the node's clock (simulated time with
+``use_sim_time``). A cycle start for a terrain the node has not received yet (a new episode's,
+arriving before its terrain) is held and answered once that terrain is loaded.
 It loads torch, never CasADi: the solver is the planner's.
 """
 from __future__ import annotations
@@ -40,6 +42,7 @@ class OracleNode(Node):
         # the cycle starts are subscribed once an oracle is loaded and warmed up: the planner
         # (LG-RHP) starts its first cycle's clock only when the oracle listens
         self.start_sub = None
+        self.held = None  # the last cycle start for a terrain not loaded yet
         self.pub = self.create_publisher(LocalObjective, topics.LOCAL_OBJECTIVE, topics.CYCLE_DEPTH)
         self.get_logger().info("waiting for a terrain")
 
@@ -64,10 +67,16 @@ class OracleNode(Node):
         if self.start_sub is None:
             self.start_sub = self.create_subscription(CycleStart, topics.CYCLE_START, self._on_start, topics.CYCLE_DEPTH)
         self.get_logger().info(f"terrain {terrain.name}: using {path.name} ({self.oracle.metadata.get('family')})")
+        held, self.held = self.held, None
+        if held is not None and held.terrain_name == terrain.name:
+            self._on_start(held)
 
     def _on_start(self, msg) -> None:
         if self.terrain is None or self.oracle is None:
             self.get_logger().error(f"cycle {msg.cycle}: no terrain or no oracle checkpoint yet; no objective")
+            return
+        if msg.terrain_name and msg.terrain_name != self.terrain.name:
+            self.held = msg  # answered when its terrain arrives (the planner resends it meanwhile)
             return
         start = conv.cycle_start_from_msg(msg)
         try:
@@ -77,7 +86,8 @@ class OracleNode(Node):
             return
         surface = self.terrain.surface(start.next_surface_ids[0])
         self.pub.publish(conv.objective_to_msg(start.cycle, start.swing_foot, objective, surface, elapsed,
-                                               self.get_clock().now().to_msg(), deadline_s=start.deadline_s))
+                                               self.get_clock().now().to_msg(), deadline_s=start.deadline_s,
+                                               terrain_name=self.terrain.name))
 
 
 def main(args: list[str] | None = None) -> None:

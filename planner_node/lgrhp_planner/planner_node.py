@@ -120,14 +120,14 @@ class Planner(Node):
         loop) or ``oracle_timeout_s`` (open loop) runs out."""
         t0 = time.perf_counter()
         self.objectives.pop(start.cycle, None)
-        self.pub_start.publish(conv.cycle_start_to_msg(start, None if start.stamp_s else self.get_clock().now().to_msg()))
+        self.pub_start.publish(self._cycle_start_msg(start))
         last_sent = t0
-        while start.cycle not in self.objectives or self.objectives[start.cycle].deadline != conv.s_to_stamp(start.deadline_s):
+        while not self._answers(self.objectives.get(start.cycle), start):
             now = time.perf_counter()
             if now - last_sent > self.RESEND_PERIOD_S:
                 # an oracle that joined after the announcement (discovery is not instant, and
                 # cycle starts are not latched) gets it again; the wait still counts
-                self.pub_start.publish(conv.cycle_start_to_msg(start, None if start.stamp_s else self.get_clock().now().to_msg()))
+                self.pub_start.publish(self._cycle_start_msg(start))
                 last_sent = now
             left = self._time_left() if self._time_left is not None else self.oracle_timeout_s - (now - t0)
             if left <= 0:
@@ -136,6 +136,16 @@ class Planner(Node):
             rclpy.spin_once(self, timeout_sec=0.002)
         msg = self.objectives.pop(start.cycle)
         return conv.objective_from_msg(msg), time.perf_counter() - t0
+
+    def _cycle_start_msg(self, start):
+        stamp = None if start.stamp_s else self.get_clock().now().to_msg()
+        return conv.cycle_start_to_msg(start, stamp, terrain_name=self.terrain.name)
+
+    def _answers(self, objective_msg, start) -> bool:
+        """An objective answers this cycle: its cycle, its deadline and the terrain planned on
+        (after a new terrain, an oracle that has not taken it yet answers on the old one)."""
+        return (objective_msg is not None and objective_msg.deadline == conv.s_to_stamp(start.deadline_s)
+                and objective_msg.terrain_name == self.terrain.name)
 
     # --- outputs -----------------------------------------------------------------------
     def _publish(self, report, plan, start_time_s: float = 0.0) -> None:
@@ -278,7 +288,7 @@ class Planner(Node):
 
     def _plan(self, start, cycle: int):
         if self.method != LGRHP:  # LG-RHP's goes to the oracle; every method's start is recorded
-            self.pub_start.publish(conv.cycle_start_to_msg(start))
+            self.pub_start.publish(conv.cycle_start_to_msg(start, terrain_name=self.terrain.name))
         if start.deviation_scale < 1.0:
             self.get_logger().info(f"cycle {cycle}: {100 * start.deviation_scale:.0f}% of the measured deviation carried "
                                    f"into the start")

@@ -1,9 +1,14 @@
 """terrain_node (``lgrhp-terrain``): publishes the run's terrain, latched, on /lgrhp/terrain.
 
 Parameters (defaults: the configuration's ``nodes.terrain``): ``terrain_file`` (a terrain JSON
-file; wins if set), else ``family`` ('flat', 'CS1', 'CS2') with ``seed`` and ``num_steps``
-(0 = the family's). A terrain that fails validation ends the node with an error naming the
-surface and the fault.
+file; wins if set), else ``family`` ('flat', 'CS1', 'CS2', 'CS2-any') with ``seed`` and
+``num_steps`` (0 = the family's). A terrain that fails validation ends the node with an error
+naming the surface and the fault.
+
+Many episodes in one graph (``episodes`` > 1, generated terrains only): episode i is the terrain
+of seed ``seed + i``. The node listens to /lgrhp/cycle_report and publishes the next terrain
+once the episode's last cycle (``episode_cycles``; 0 = the terrain's episode steps) or a FAILED
+cycle is reported; after the last episode it exits 0, which ends a graph run.
 """
 from __future__ import annotations
 
@@ -11,12 +16,17 @@ import sys
 
 from rclpy.node import Node
 
+from lgrhp_core.cycle import FAILED
 from lgrhp_core.terrain import Terrain, TerrainError
 from lgrhp_core.terrain_gen import generate_terrain
+from lgrhp_msgs.msg import CycleReport
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import topics
 from lgrhp_ros.conversions import terrain_to_msg
 from lgrhp_ros.runtime import declare_parameters, run_node
+
+#: after the last episode's last report: let the recorder take it before the graph stops [s]
+LAST_REPORT_GRACE_S = 1.0
 
 
 def load_terrain(terrain_file: str, family: str, seed: int, num_steps: int) -> Terrain:
@@ -29,16 +39,43 @@ class TerrainNode(Node):
     def __init__(self) -> None:
         super().__init__("terrain")
         p = declare_parameters(self)
+        self.file, self.family, self.seed, self.num_steps = p["terrain_file"], p["family"], int(p["seed"]), int(p["num_steps"])
+        self.episodes, self.episode_cycles = int(p["episodes"]), int(p["episode_cycles"])
+        if self.episodes > 1 and self.file:
+            self.get_logger().error("episodes > 1 needs a generated terrain (family, seed), not a terrain file")
+            raise SystemExit(2)
+        self.publisher = self.create_publisher(TerrainMsg, topics.TERRAIN, topics.latched_qos())
+        self.episode = -1
+        self.done = False
+        self._publish_next()
+        if self.episodes > 1:
+            self.create_subscription(CycleReport, topics.CYCLE_REPORT, self._on_report, topics.CYCLE_DEPTH)
+
+    def _publish_next(self) -> None:
+        self.episode += 1
         try:
-            self.terrain = load_terrain(p["terrain_file"], p["family"], int(p["seed"]), int(p["num_steps"]))
+            self.terrain = load_terrain(self.file, self.family, self.seed + self.episode, self.num_steps)
         except (TerrainError, ValueError) as exc:
             self.get_logger().error(f"invalid terrain: {exc}")
             raise SystemExit(2) from None
-        self.publisher = self.create_publisher(TerrainMsg, topics.TERRAIN, topics.latched_qos())
+        self.last_cycle = (self.episode_cycles or self.terrain.episode_steps) - 1
         self.publisher.publish(terrain_to_msg(self.terrain, self.get_clock().now().to_msg()))
-        self.get_logger().info(
-            f"published terrain {self.terrain.name} ({self.terrain.family}, "
-            f"{len(self.terrain.surfaces)} surfaces, {self.terrain.episode_steps} steps)")
+        of = f", episode {self.episode + 1} of {self.episodes}" if self.episodes > 1 else ""
+        self.get_logger().info(f"published terrain {self.terrain.name} ({self.terrain.family}, "
+                               f"{len(self.terrain.surfaces)} surfaces, {self.terrain.episode_steps} steps){of}")
+
+    def _on_report(self, msg) -> None:
+        if self.done or not (int(msg.cycle) >= self.last_cycle or int(msg.status) == FAILED):
+            return
+        if self.episode + 1 < self.episodes:
+            self._publish_next()
+            return
+        self.done = True
+        self.get_logger().info(f"the last of {self.episodes} episodes is done")
+        self.create_timer(LAST_REPORT_GRACE_S, self._finish)
+
+    def _finish(self) -> None:
+        raise SystemExit(0)
 
 
 def main(args: list[str] | None = None) -> None:

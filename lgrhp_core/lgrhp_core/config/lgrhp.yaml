@@ -120,7 +120,13 @@ controller:
 # timing of controller.loop and controller.command_latency_periods as parameters, the simulator
 # the control period of controller.control_period_s.
 nodes:
-  terrain: {terrain_file: "", family: CS1, seed: 0, num_steps: 0}   # num_steps 0: the family's
+  terrain:
+    terrain_file: ""
+    family: CS1
+    seed: 0
+    num_steps: 0                       # 0: the family's
+    episodes: 1                        # > 1: a new terrain (seed + i) after each episode's last report
+    episode_cycles: 0                  # cycles per episode (0: the terrain's episode steps)
   planner:
     method: lgrhp                      # lgrhp | baseline
     prediction_steps: 1                # the baseline's PH length

@@ -187,6 +187,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from lgrhp_offline.bench_closed_loop import main as closed_loop_main
 
         return closed_loop_main(args.bench_args)
+    if args.what == "soak":
+        from lgrhp_offline.bench_soak import main as soak_main
+
+        return soak_main(args.bench_args)
     if args.what == "sim":
         from lgrhp_offline.bench_sim import main as sim_main
 
@@ -278,7 +282,8 @@ def main(argv: list[str] | None = None) -> int:
     bag.set_defaults(func=cmd_bag)
 
     bench = sub.add_parser("bench", help="benchmarks (print tables, write results under benchmarks/)", add_help=False)
-    bench.add_argument("what", choices=["planner", "closed-loop", "sim"], help="which benchmark; its own options follow (--help)")
+    bench.add_argument("what", choices=["planner", "closed-loop", "sim", "soak"],
+                       help="which benchmark; its own options follow (--help)")
     bench.set_defaults(func=cmd_bench, bench_args=[])
 
     datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)", add_help=False)
