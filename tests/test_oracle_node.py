@@ -73,6 +73,14 @@ def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
     start_pub.publish(cycle_start_to_msg(start))
     assert _spin_until(rcl_node, lambda: answers, 30) and answers[0].cycle == 5
 
+    answers.clear()
+    unknown = cycle_start_to_msg(start)
+    unknown.cycle = 6
+    unknown.next_surface_ids[0] = 999
+    start_pub.publish(unknown)
+    assert not _spin_until(rcl_node, lambda: answers, 2.0)
+    assert oracle.poll() is None and "unknown surface 999" in oracle.log_path.read_text()
+
     # a new episode: its first cycle start arrives before its terrain. The oracle holds it and
     # answers once that terrain is there, on it (not on the old one)
     answers.clear()
@@ -84,3 +92,13 @@ def test_oracle_node_answers_each_cycle(processes, rcl_node, tmp_path):
     assert _spin_until(rcl_node, lambda: answers, 30), oracle.log_path.read_text()
     assert answers[0].terrain_name == nxt.name and answers[0].cycle == early.cycle
     assert nxt.surface(early.next_surface_ids[0]).contains(xyz(answers[0].contact_pos_w), tol_m=1e-6)
+
+    # a terrain that fails validation: logged, the oracle keeps the one it has
+    answers.clear()
+    broken = terrain_to_msg(generate_terrain("CS1", 14))
+    broken.surfaces[2].vertices_w[2] = broken.surfaces[2].vertices_w[1]
+    terrain_pub.publish(broken)
+    assert not _spin_until(rcl_node, lambda: answers, 1.0)
+    start_pub.publish(cycle_start_to_msg(early, terrain_name=nxt.name))
+    assert _spin_until(rcl_node, lambda: answers, 30) and answers[0].terrain_name == nxt.name
+    assert oracle.poll() is None and "invalid terrain 'CS1_00014'" in oracle.log_path.read_text()

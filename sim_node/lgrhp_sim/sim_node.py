@@ -198,8 +198,8 @@ class SimNode(Node):
         try:
             terrain = terrain_from_msg(msg)
         except TerrainError as exc:
-            self.get_logger().error(f"invalid terrain message: {exc}")
-            raise SystemExit(2) from None
+            self.get_logger().error(f"invalid terrain message: {exc}; waiting for a valid one")
+            return
         self.build(terrain)
 
     def build(self, terrain) -> None:
