@@ -21,7 +21,14 @@ tracking sample is published at that tick, so the bag shows it). ``./lgrhp run``
 outcome from the bag. Bad input (a plan with NaN or mismatched sizes, a plan for another
 cycle or start time, a state with NaN, wrong sizes or an older stamp) is logged and ignored.
 
-Parameters: ``mode`` ('synchronized' | 'realtime'), ``expected_cycles``, ``final_stand_s``,
+Many episodes in one graph (``episodes`` > 1): at the end of an episode (walked or failed, and
+stood ``final_stand_s``) the controller announces a STANDING step start with no cycle to plan and
+the reason "episode done" (the terrain node then publishes the next terrain), keeps the robot
+standing, and starts the next episode when its terrain has come and the measured soles stand on
+that terrain's start footholds (the simulator has put the robot there); after the last episode
+it exits 0.
+
+Parameters: ``mode`` ('synchronized' | 'realtime'), ``expected_cycles``, ``episodes``, ``final_stand_s``,
 ``tracking_error_period_s``, ``command_latency_periods``, ``wait_for_planner_s``, and the loop's
 timing ``standing_budget_s``, ``fallback_stand_s``, ``max_attempts``, ``verdict_timeout_s``
 (defaults: the config's ``controller.loop``); the fall threshold is the config's
@@ -40,14 +47,17 @@ from rclpy.parameter import Parameter
 from lgrhp_controller.reference import standing_reference
 from lgrhp_controller.tracking import PlanSchedule
 from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
-from lgrhp_core.cycle import STEP_MODE_NAMES, StepStart
+from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.cycle import EPISODE_DONE, STANDING, STEP_MODE_NAMES, StepStart
+from lgrhp_core.stance import initial_feet
 from lgrhp_core.terrain import TerrainError
+from lgrhp_core.terrain_gen import cycle_start_surfaces
 from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, RobotState, TrackingError
 from lgrhp_msgs.msg import StepStart as StepStartMsg
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
-from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
+from lgrhp_ros.runtime import OBSERVER_NODES, declare_parameters, run_node, subscriber_names
 
 
 class Controller(Node):
@@ -61,6 +71,8 @@ class Controller(Node):
             self.get_logger().error(f"unknown mode {self.mode!r} (expected 'synchronized' or 'realtime')")
             raise SystemExit(2)
         self.expected_cycles, self.final_stand_s = int(p["expected_cycles"]), float(p["final_stand_s"])
+        self.episodes, self.episodes_done = int(p["episodes"]), 0
+        self.terrain_name, self.next_terrain = None, None  # the episode's; a new one waiting for the robot
         self.tracking_period_s, self.wait_for_planner_s = float(p["tracking_error_period_s"]), float(p["wait_for_planner_s"])
         self.wbc = WholeBodyController()
         cfg = self.wbc.cfg
@@ -109,13 +121,22 @@ class Controller(Node):
 
     # -- the planner's side ------------------------------------------------------------
     def on_terrain(self, msg) -> None:
-        if self.schedule is not None or not self.expected_cycles:
+        if not self.expected_cycles or msg.name == self.terrain_name:
             return
+        if self.terrain_name is not None and self.episodes <= 1:
+            return  # one episode: its terrain is taken once
         try:
             terrain = conv.terrain_from_msg(msg)
         except TerrainError as exc:
             self.get_logger().error(f"invalid terrain '{msg.name}': {exc}")
             return
+        if self.terrain_name is None:
+            self._start_episode(terrain)
+        else:
+            self.next_terrain = terrain  # started once the robot stands on its start footholds
+
+    def _start_episode(self, terrain) -> None:
+        self.terrain_name, self.next_terrain, self.done_since = terrain.name, None, None
         foot = self.wbc.talos.foot
         lc = self.loop_cfg
         cycles = min(self.expected_cycles, terrain.episode_steps, len(terrain.sequence) - 2)
@@ -159,7 +180,7 @@ class Controller(Node):
         """Walking starts when the terrain is there and a planner listens for the step starts."""
         if self.ready:
             return True
-        listens = bool(subscriber_names(self, topics.STEP_START) - {RECORDER_NODE})
+        listens = bool(subscriber_names(self, topics.STEP_START) - OBSERVER_NODES)
         if self.schedule is not None and listens:
             self.ready = True
         elif time.monotonic() - self.started_wall > self.wait_for_planner_s:
@@ -240,6 +261,9 @@ class Controller(Node):
 
     def _reference(self, t: float, soles: dict, com: np.ndarray):
         """The schedule's reference at t; announces the step boundaries it passed."""
+        if self.next_terrain is not None and self._stands_at_start(self.next_terrain, soles):
+            self.get_logger().info(f"episode {self.episodes_done + 1} of {self.episodes}: terrain {self.next_terrain.name}")
+            self._start_episode(self.next_terrain)
         if self.schedule is None:
             return standing_reference(com, soles, self.wbc.weight_n)  # stand only
         ref = self.schedule.reference(t, soles, com)
@@ -307,8 +331,29 @@ class Controller(Node):
             else:
                 self.get_logger().info(f"episode done; {line}")
         elif t - self.done_since >= self.final_stand_s:
-            self.get_logger().info("done")
-            raise SystemExit(0)
+            self.episodes_done += 1
+            if self.episodes_done >= self.episodes:
+                self.get_logger().info("done")
+                raise SystemExit(0)
+            self._announce_episode_done(t)
+
+    def _announce_episode_done(self, t: float) -> None:
+        """A STANDING step start with nothing to plan: the episode is over (the terrain node
+        publishes the next terrain). The robot stands until the next episode starts."""
+        soles = self.wbc.sole_poses(self.q)
+        x = self.wbc.centroidal_state(self.q, self.v)
+        surfaces, _ = cycle_start_surfaces(self.schedule.terrain, len(self.schedule.steps))
+        step = StepStart(t, STANDING, -1, -1, 0, t, x, {f: p for f, (p, _) in soles.items()},
+                         {f: r for f, (_, r) in soles.items()}, surfaces, EPISODE_DONE)
+        self.pub_step.publish(conv.step_start_to_msg(step))
+        self.get_logger().info(f"t = {t:.3f} s: episode {self.episodes_done} of {self.episodes} done; standing")
+        self.schedule = None
+
+    @staticmethod
+    def _stands_at_start(terrain, soles: dict) -> bool:
+        """The measured soles are on the terrain's start footholds (within 2 cm)."""
+        feet, _ = initial_feet(terrain)
+        return all(np.linalg.norm(soles[f][0] - feet[f]) < 0.02 for f in (LEFT, RIGHT))
 
 
 def main(args: list[str] | None = None) -> None:

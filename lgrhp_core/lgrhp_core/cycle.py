@@ -116,6 +116,9 @@ class LocalObjective:
 
 
 EXECUTING, STANDING, FALLBACK = 0, 1, 2
+#: the reason of the STANDING step start, with no cycle to plan, that ends an episode when the
+#: graph walks several (the terrain node publishes the next terrain on it)
+EPISODE_DONE = "episode done"
 STEP_MODE_NAMES = {EXECUTING: "EXECUTING", STANDING: "STANDING", FALLBACK: "FALLBACK"}
 
 

@@ -20,6 +20,11 @@ from lgrhp_core.config import load_config
 
 #: the recorder node's name: nodes that must not start before it listens look for it
 RECORDER_NODE = "recorder"
+#: the terrain node's name: it listens to the step starts for the end of an episode, so it is not
+#: the planner the controller waits for
+TERRAIN_NODE = "terrain"
+#: subscribers that are not the node a publisher waits for
+OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE})
 
 
 def subscriber_names(node, topic: str) -> set[str]:

@@ -31,6 +31,7 @@ SECTIONS = {
     "planner": ("Planner benchmark: TO solve time against the budget", BENCHMARK_DIR / "planner_bench.md"),
     "closed-loop": ("Closed loop through the graph (held-out terrains)", BENCHMARK_DIR / "closed_loop.md"),
     "soak": ("Soak: one graph, many episodes (memory and file descriptors per node)", BENCHMARK_DIR / "soak.md"),
+    "soak-sim": ("Soak with the simulator: one closed-loop graph, many episodes", BENCHMARK_DIR / "soak_sim.md"),
 }
 
 

@@ -144,6 +144,7 @@ class SimNode(Node):
                                     f"simulation steps of {dt} s")
             raise SystemExit(2)
         self.sim = None
+        self.terrain_name = None
         self.mapper = None
         self.started = False          # first command received
         self.fall_logged = False
@@ -193,20 +194,32 @@ class SimNode(Node):
 
     # --- set-up ------------------------------------------------------------------------
     def on_terrain(self, msg) -> None:
-        if self.sim is not None:
+        if self.sim is not None and msg.name == self.terrain_name:
             return
         try:
             terrain = terrain_from_msg(msg)
         except TerrainError as exc:
             self.get_logger().error(f"invalid terrain message: {exc}; waiting for a valid one")
             return
+        if self.sim is None:
+            self.build(terrain)
+            return
+        # a new episode: the world is rebuilt with the robot on its start footholds, and the
+        # clock goes on (simulated time never runs backwards in one graph)
+        t = self.sim.time_s
         self.build(terrain)
+        self.sim.data.time = t
+        self.fall_logged = False
+        self.get_logger().info(f"new episode at t = {t:.3f} s: terrain {terrain.name}")
+        if self.started:
+            self.publish_state()  # the synchronized loop goes on from the new world's state
 
     def build(self, terrain) -> None:
         from lgrhp_sim.simulator import TalosSim
 
         t0 = time.perf_counter()
         self.sim = TalosSim(terrain)
+        self.terrain_name = terrain.name
         self.mapper = CommandMapper(self.sim.joint_names)
         base_link = self.sim.model.body(1).name
         js = self._msgs["joints"]

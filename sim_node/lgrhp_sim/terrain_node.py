@@ -6,9 +6,11 @@ file; wins if set), else ``family`` ('flat', 'CS1', 'CS2', 'CS2-any') with ``see
 naming the surface and the fault.
 
 Many episodes in one graph (``episodes`` > 1, generated terrains only): episode i is the terrain
-of seed ``seed + i``. The node listens to /lgrhp/cycle_report and publishes the next terrain
-once the episode's last cycle (``episode_cycles``; 0 = the terrain's episode steps) or a FAILED
-cycle is reported; after the last episode it exits 0, which ends a graph run.
+of seed ``seed + i``. The next terrain is published when the episode is over: ``advance_on``
+'report' (no robot, the open loop): its last cycle (``episode_cycles``; 0 = the terrain's
+episode steps) or a FAILED one is reported on /lgrhp/cycle_report; 'walked' (with the
+simulator): the controller announces "episode done" on /lgrhp/step_start. After the last
+episode the node exits 0, which ends a graph run.
 """
 from __future__ import annotations
 
@@ -16,14 +18,14 @@ import sys
 
 from rclpy.node import Node
 
-from lgrhp_core.cycle import FAILED
+from lgrhp_core.cycle import EPISODE_DONE, FAILED
 from lgrhp_core.terrain import Terrain, TerrainError
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_msgs.msg import CycleReport
+from lgrhp_msgs.msg import CycleReport, StepStart
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import topics
 from lgrhp_ros.conversions import terrain_to_msg
-from lgrhp_ros.runtime import declare_parameters, run_node
+from lgrhp_ros.runtime import TERRAIN_NODE, declare_parameters, run_node
 
 #: after the last episode's last report: let the recorder take it before the graph stops [s]
 LAST_REPORT_GRACE_S = 1.0
@@ -37,10 +39,13 @@ def load_terrain(terrain_file: str, family: str, seed: int, num_steps: int) -> T
 
 class TerrainNode(Node):
     def __init__(self) -> None:
-        super().__init__("terrain")
+        super().__init__(TERRAIN_NODE)
         p = declare_parameters(self)
         self.file, self.family, self.seed, self.num_steps = p["terrain_file"], p["family"], int(p["seed"]), int(p["num_steps"])
         self.episodes, self.episode_cycles = int(p["episodes"]), int(p["episode_cycles"])
+        if p["advance_on"] not in ("report", "walked"):
+            self.get_logger().error(f"unknown advance_on {p['advance_on']!r} (expected 'report' or 'walked')")
+            raise SystemExit(2)
         if self.episodes > 1 and self.file:
             self.get_logger().error("episodes > 1 needs a generated terrain (family, seed), not a terrain file")
             raise SystemExit(2)
@@ -48,8 +53,10 @@ class TerrainNode(Node):
         self.episode = -1
         self.done = False
         self._publish_next()
-        if self.episodes > 1:
+        if self.episodes > 1 and p["advance_on"] == "report":
             self.create_subscription(CycleReport, topics.CYCLE_REPORT, self._on_report, topics.CYCLE_DEPTH)
+        elif self.episodes > 1:
+            self.create_subscription(StepStart, topics.STEP_START, self._on_step_start, topics.CYCLE_DEPTH)
 
     def _publish_next(self) -> None:
         self.episode += 1
@@ -65,7 +72,16 @@ class TerrainNode(Node):
                                f"{len(self.terrain.surfaces)} surfaces, {self.terrain.episode_steps} steps){of}")
 
     def _on_report(self, msg) -> None:
-        if self.done or not (int(msg.cycle) >= self.last_cycle or int(msg.status) == FAILED):
+        if not (int(msg.cycle) >= self.last_cycle or int(msg.status) == FAILED):
+            return
+        self._episode_over()
+
+    def _on_step_start(self, msg) -> None:
+        if msg.reason == EPISODE_DONE:
+            self._episode_over()
+
+    def _episode_over(self) -> None:
+        if self.done:
             return
         if self.episode + 1 < self.episodes:
             self._publish_next()

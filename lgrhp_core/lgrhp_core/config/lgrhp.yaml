@@ -127,6 +127,8 @@ nodes:
     num_steps: 0                       # 0: the family's
     episodes: 1                        # > 1: a new terrain (seed + i) after each episode's last report
     episode_cycles: 0                  # cycles per episode (0: the terrain's episode steps)
+    advance_on: report                 # report: the episode's last cycle report (no robot); walked: the
+                                       # controller's "episode done" step start
   planner:
     method: lgrhp                      # lgrhp | baseline
     prediction_steps: 1                # the baseline's PH length
@@ -142,6 +144,7 @@ nodes:
   controller:
     mode: synchronized                 # synchronized | realtime
     expected_cycles: 0                 # steps to walk (0: hold the start posture)
+    episodes: 1                        # > 1: walk a new terrain after each episode (see the node)
     final_stand_s: 1.0                 # stand this long after the last step
     tracking_error_period_s: 0.01
     wait_for_planner_s: 120.0          # give up when no planner listens by then
