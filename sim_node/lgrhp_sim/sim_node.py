@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import array
 import collections
+import gc
 import sys
 import time
 
@@ -207,6 +208,10 @@ class SimNode(Node):
         # a new episode: the world is rebuilt with the robot on its start footholds, and the
         # clock goes on (simulated time never runs backwards in one graph)
         t = self.sim.time_s
+        # the old world's MuJoCo model and data sit in reference cycles: collected now, or the
+        # simulator grows by ~3 MB per episode (25 rebuilds: 158 -> 216 MB without, 183 MB with)
+        self.sim = None
+        gc.collect()
         self.build(terrain)
         self.sim.data.time = t
         self.fall_logged = False
