@@ -28,6 +28,7 @@ SECTIONS = {
     "incremental-CS2": ("Incremental training, CS2 (Table VI)", INCREMENTAL_DIR / "CS2" / "table_vi.md"),
     "incremental-CS2-any": ("Incremental training, CS2-any (Table VI)", INCREMENTAL_DIR / "CS2-any" / "table_vi.md"),
     "incremental-CS1": ("Incremental training, CS1 (Table VI)", INCREMENTAL_DIR / "CS1" / "table_vi.md"),
+    "binding": ("What binds on the outward large slopes (CS2-any, beyond the paper)", EVALUATION_DIR / "binding_outward.md"),
     "planner": ("Planner benchmark: TO solve time against the budget", BENCHMARK_DIR / "planner_bench.md"),
     "closed-loop": ("Closed loop through the graph (held-out terrains)", BENCHMARK_DIR / "closed_loop.md"),
     "soak": ("Soak: one graph, many episodes (memory and file descriptors per node)", BENCHMARK_DIR / "soak.md"),

@@ -1,15 +1,39 @@
-"""The project configuration (``config/lgrhp.yaml``), loaded once."""
+"""The project configuration (``config/lgrhp.yaml``), loaded once.
+
+For experiments, ``LGRHP_CONFIG_PATCH`` (a JSON object) is merged into it, key by key, e.g.
+``LGRHP_CONFIG_PATCH='{"contact": {"friction_coefficient": 0.5}}'`` (the analysis of what binds,
+:mod:`lgrhp_offline.binding`, runs each relaxation this way in a process of its own).
+"""
 from __future__ import annotations
 
 import functools
+import json
+import os
 from importlib import resources
 from typing import Any
 
 import yaml
+
+PATCH_ENV = "LGRHP_CONFIG_PATCH"
+
+
+def _merge(base: dict, patch: dict) -> None:
+    for key, value in patch.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = value
 
 
 @functools.lru_cache(maxsize=1)
 def load_config() -> dict[str, Any]:
     """Return the parsed project configuration (a fresh dict per process, do not mutate)."""
     text = resources.files(__package__).joinpath("lgrhp.yaml").read_text()
-    return yaml.safe_load(text)
+    cfg = yaml.safe_load(text)
+    patch = os.environ.get(PATCH_ENV)
+    if patch:
+        try:
+            _merge(cfg, json.loads(patch))
+        except (json.JSONDecodeError, AttributeError) as exc:
+            raise ValueError(f"{PATCH_ENV} is not a JSON object of configuration keys: {exc}") from None
+    return cfg

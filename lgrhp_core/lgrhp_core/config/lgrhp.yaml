@@ -39,6 +39,7 @@ planner:
   swing_s: [0.7, 1.2]
   nominal_phase_durations_s: [0.25, 0.8, 0.25]
   angular_momentum_bound: 5.0          # |L| and |L_dot| components
+  com_polytope_slack_m: 0.0            # > 0 loosens the CoM kinematic polytopes (the analysis of what binds)
   # swing foot (sole centre) relative to a LEFT stance foot, in the stance surface frame [m];
   # mirrored in y for a right stance foot
   step_reach_m: {x: [-0.5, 0.7], y: [-0.45, -0.13], z: [-0.3, 0.3]}

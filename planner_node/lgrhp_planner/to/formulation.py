@@ -137,7 +137,8 @@ class CompiledTO:
         con.step_reachability(b, sch, foot_pos, rotations, mirror,
                               np.array([reach["x"][0], reach["y"][0], reach["z"][0]]),
                               np.array([reach["x"][1], reach["y"][1], reach["z"][1]]))
-        con.com_kinematics(b, sch, x, foot_pos, rotations, mirror, self.poly.A, self.poly.b)
+        con.com_kinematics(b, sch, x, foot_pos, rotations, mirror, self.poly.A,
+                           self.poly.b + float(pc.get("com_polytope_slack_m", 0.0)))
         costs.running_cost(b, sch, x, T, acc)
         if self.form.terminal == "goal":
             goal = b.parameter("goal", (9,))

@@ -222,6 +222,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return evaluate_main(args.evaluate_args)
 
 
+def cmd_binding(args: argparse.Namespace) -> int:
+    from lgrhp_offline.binding import main as binding_main
+
+    return binding_main(args.binding_args)
+
+
 def cmd_results(args: argparse.Namespace) -> int:
     from lgrhp_offline.results import main as results_main
 
@@ -296,6 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     incremental.set_defaults(func=cmd_incremental, incremental_args=[])
     evaluate = sub.add_parser("evaluate", help="LG-RHP against the baseline on held-out terrains", add_help=False)
     evaluate.set_defaults(func=cmd_evaluate, evaluate_args=[])
+    binding = sub.add_parser("binding", help="which bound binds where the ground truth fails an outward large slope",
+                             add_help=False)
+    binding.set_defaults(func=cmd_binding, binding_args=[])
     results = sub.add_parser("results", help="rebuild docs/results.md from the committed tables", add_help=False)
     results.set_defaults(func=cmd_results, results_args=[])
 
@@ -308,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
                    "incremental": "incremental_args", "evaluate": "evaluate_args",
-                   "results": "results_args"}.get(args.command)
+                   "results": "results_args", "binding": "binding_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
