@@ -51,3 +51,19 @@ def test_contact_frame_invariant_to_translation_and_yaw():
     a = ContactFrame.on_surface(surface, surface.centre_w).point_to_frame(point)
     b = ContactFrame.on_surface(moved, moved.centre_w).point_to_frame(rz @ point + shift)
     np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_the_configuration_takes_a_json_patch_from_the_environment():
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = ("from lgrhp_core.config import load_config as c; "
+            "print(c()['contact']['friction_coefficient'], c()['contact']['force_component_limit_n'])")
+    env = dict(os.environ, LGRHP_CONFIG_PATCH=json.dumps({"contact": {"friction_coefficient": 0.5}}))
+    out = subprocess.run([sys.executable, "-P", "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.split() == ["0.5", "400.0"], out.stderr  # merged key by key
+    env["LGRHP_CONFIG_PATCH"] = "[1, 2]"
+    out = subprocess.run([sys.executable, "-P", "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and "LGRHP_CONFIG_PATCH is not a JSON object" in out.stderr
