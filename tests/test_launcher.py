@@ -97,3 +97,14 @@ def test_bad_terrain_file_fails_with_named_node(processes, ros_env, tmp_path):
     out = proc.log_path.read_text()
     assert "node 'terrain' exited" in out and "missing key 'sequence'" in out
     _assert_no_process_left(marker)
+
+
+def test_run_refuses_to_overwrite_an_existing_bag(tmp_path):
+    """./lgrhp run with the name of a recorded bag stops before starting anything (else the
+    recorder would refuse and the summary would be the old bag's)."""
+    (tmp_path / "bags" / "walk").mkdir(parents=True)
+    (tmp_path / "bags" / "walk" / "walk_0.mcap").write_bytes(b"old")
+    out = subprocess.run([str(REPO / "lgrhp"), "run", "--name", "walk", "--output-dir", str(tmp_path / "bags"),
+                          "--run-dir", str(tmp_path / "run")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "exists already" in out.stderr, out.stderr
+    assert not (tmp_path / "run").exists()

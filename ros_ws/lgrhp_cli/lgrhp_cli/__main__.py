@@ -88,6 +88,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     name = args.name or new_run_name()
     bag_dir = (root / "bags" / "runs") if args.output_dir is None else Path(args.output_dir)
     run_dir = Path(args.run_dir) if args.run_dir else root / "build" / "runs" / name
+    if (bag_dir / name).exists() and any((bag_dir / name).iterdir()):
+        print(f"lgrhp run: the bag {bag_dir / name} exists already (choose another --name, or remove it)", file=sys.stderr)
+        return 2
     if args.method == LGRHP:
         from lgrhp_oracle.model import checkpoint_for_terrain
 
