@@ -43,3 +43,41 @@ def test_bag_play_with_rate_and_filter(processes, ros_env, tmp_path):
     assert "played 10 messages" in play.log_path.read_text()  # the other topic was filtered out
     # 9 intervals of 0.2 s at rate 2 take 0.9 s, after the start delay
     assert elapsed >= 4 + 0.9
+
+
+def _big_bag(path, messages: int) -> int:
+    """A bag of ``messages`` 1 MB JointStates (zeros: the file stays small, the payload does not)."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    w = BagWriter(path)
+    w.add_topic("/test/big", "sensor_msgs/msg/JointState")
+    data = serialize_message(JointState(position=[0.0] * 131_072))
+    for i in range(messages):
+        w.write("/test/big", data, log_time_ns=1_000_000_000 + i * 1_000_000)
+    w.close()
+    return len(data) * messages
+
+
+def _peak_rss_mb(args: list[str], env: dict) -> tuple[int, float]:
+    """(exit status, peak resident memory [MB]) of a process run to its end."""
+    import os
+    import subprocess
+
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, usage.ru_maxrss / 1024.0
+
+
+def test_bag_play_streams_so_its_memory_does_not_grow_with_the_bag(ros_env, tmp_path):
+    small, large = _big_bag(tmp_path / "small", 10), _big_bag(tmp_path / "large", 120)
+    runs = {}
+    for name in ("small", "large"):
+        args = [sys.executable, "-P", "-m", "lgrhp_cli", "bag", "play", str(tmp_path / name), "--rate", "20",
+                "--start-delay", "0.2", "--domain-id", ros_env["ROS_DOMAIN_ID"]]
+        runs[name] = _peak_rss_mb(args, ros_env)
+    assert runs["small"][0] == 0 and runs["large"][0] == 0, runs
+    grew = runs["large"][1] - runs["small"][1]
+    # 115 MB more to play, played in the same memory (loading the bag would add the whole payload)
+    assert (large - small) / 1e6 > 100 and grew < 25, (runs, (large - small) / 1e6)

@@ -55,6 +55,13 @@ def test_normal_end_after_duration(processes, ros_env, tmp_path):
     info = bag_info(tmp_path / "bags" / "run")
     assert not info.truncated and info.topics["/lgrhp/terrain"].count == 1
     assert info.topics["/lgrhp/terrain"].type_name == "lgrhp_msgs/msg/Terrain"
+    # the recorded QoS is the publisher's own (reliable, transient local) as DDS discovery reports
+    # it (history and depth unknown to a remote subscriber: 3, 0), one entry per publisher, as
+    # rosbag2 stores it
+    from lgrhp_bags.reader import BagReader
+
+    qos = next(BagReader(tmp_path / "bags" / "run").messages(topics=["/lgrhp/terrain"])).qos_yaml
+    assert qos.count("- history:") == 1 and "reliability: 1\n" in qos and "durability: 1\n" in qos, qos
 
 
 def test_sigterm_stops_everything(processes, ros_env, tmp_path):

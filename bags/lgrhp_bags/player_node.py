@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from lgrhp_bags.msgdefs import UnknownMessageTypeError, message_class
-from lgrhp_bags.reader import BagError, BagReader
+from lgrhp_bags.reader import BagError, BagReader, bag_channels
 from lgrhp_ros.runtime import declare_parameters, run_node
 
 
@@ -32,38 +32,33 @@ def play(node, bag: Path, rate: float = 1.0, topics: list[str] | None = None,
         raise ValueError(f"rate must be > 0, got {rate}")
     reader = BagReader(bag)
     publishers = {}
-    messages = list(reader.messages(topics=topics or None))
-    if reader.truncated:
-        log(f"warning: {reader.path} is truncated ({reader.truncation_error}); playing its complete chunks")
-    for m in messages:
-        if m.topic in publishers:
-            continue
+    for topic, (type_name, qos_yaml) in bag_channels(reader, topics).items():
         try:
-            cls = message_class(m.type_name)
+            cls = message_class(type_name)
         except UnknownMessageTypeError as exc:
-            log(f"skipping topic {m.topic}: {exc}")
-            publishers[m.topic] = None
+            log(f"skipping topic {topic}: {exc}")
             continue
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL if _is_latched(m.qos_yaml) else DurabilityPolicy.VOLATILE)
-        publishers[m.topic] = node.create_publisher(cls, m.topic, qos)
-    messages.sort(key=lambda m: m.log_time_ns)
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if _is_latched(qos_yaml) else DurabilityPolicy.VOLATILE)
+        publishers[topic] = node.create_publisher(cls, topic, qos)
     end = time.monotonic() + start_delay_s
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    sent = 0
-    if not messages:
-        return 0
-    t0_bag, t0_wall = messages[0].log_time_ns, time.monotonic()
-    for m in messages:
+    # streamed: one message in memory at a time, whatever the bag's size
+    sent, t0_bag, t0_wall = 0, None, None
+    for m in reader.messages(topics=topics or None, log_time_order=True):
         pub = publishers.get(m.topic)
         if pub is None:
             continue
+        if t0_bag is None:
+            t0_bag, t0_wall = m.log_time_ns, time.monotonic()
         due = t0_wall + (m.log_time_ns - t0_bag) / 1e9 / rate
         while (wait := due - time.monotonic()) > 0:
             rclpy.spin_once(node, timeout_sec=min(wait, 0.05))
         pub.publish(m.data)
         sent += 1
+    if reader.truncated:
+        log(f"warning: {reader.path} is truncated ({reader.truncation_error}); played its complete chunks")
     return sent
 
 

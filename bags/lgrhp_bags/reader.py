@@ -58,18 +58,30 @@ class BagReader:
         if magic != b"\x89MCAP0\r\n":
             raise BagError(f"{self.path}: not an MCAP file (bad magic bytes)")
 
+    def summary(self):
+        """The file's MCAP summary (channels, schemas, statistics), or None without one."""
+        with open(self.path, "rb") as stream:
+            try:
+                return SeekingReader(stream).get_summary()
+            except Exception:  # noqa: BLE001 - no usable summary: the caller scans the records
+                return None
+
     def _has_summary(self, stream) -> bool:
         try:
             return SeekingReader(stream).get_summary() is not None
         except Exception:  # noqa: BLE001 - any failure means: read it front to back
             return False
 
-    def messages(self, topics: list[str] | None = None, decode: bool = False) -> Iterator[BagMessage]:
+    def messages(self, topics: list[str] | None = None, decode: bool = False,
+                 log_time_order: bool = False) -> Iterator[BagMessage]:
+        """The messages one at a time (constant memory). ``log_time_order``: by log time (a closed
+        bag, through its chunk index); a bag without a summary is read in file order, which is
+        the recorder's receive order."""
         self.truncated, self.truncation_error = False, ""
         with open(self.path, "rb") as stream:
             if self._has_summary(stream):
                 stream.seek(0)
-                source = SeekingReader(stream).iter_messages(topics=topics, log_time_order=False)
+                source = SeekingReader(stream).iter_messages(topics=topics, log_time_order=log_time_order)
                 yield from self._wrap(source, decode)
                 return
             stream.seek(0)
@@ -139,8 +151,37 @@ class BagInfo:
         return "\n".join(lines)
 
 
-def bag_info(path: str | Path) -> BagInfo:
+def bag_channels(reader: BagReader, topics: list[str] | None = None) -> dict[str, tuple[str, str]]:
+    """{topic: (type name, offered QoS YAML)} of the topics that have messages: from the summary,
+    else from one pass over the records (keeping no message)."""
+    summary = reader.summary()
+    if summary is not None and summary.statistics is not None:
+        counts = summary.statistics.channel_message_counts
+        return {ch.topic: (summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "",
+                           ch.metadata.get("offered_qos_profiles", ""))
+                for cid, ch in summary.channels.items() if counts.get(cid) and (not topics or ch.topic in topics)}
+    found = {}
+    for m in reader.messages(topics=topics or None):
+        found.setdefault(m.topic, (m.type_name, m.qos_yaml))
+    return found
+
+
+def bag_info(path: str | Path, scan: bool = False) -> BagInfo:
+    """Topics, counts and times of a bag: from the MCAP summary of a closed bag (instant, whatever
+    its size), by reading every record of one without a summary (a recording cut short: then
+    TRUNCATED with what the complete chunks hold), or by reading every record when ``scan``."""
     reader = BagReader(Path(path))
+    summary = None if scan else reader.summary()
+    if summary is not None and summary.statistics is not None:
+        stats = summary.statistics
+        topics = {}
+        for cid, channel in summary.channels.items():
+            count = stats.channel_message_counts.get(cid, 0)
+            if count:
+                schema = summary.schemas.get(channel.schema_id)
+                topics[channel.topic] = TopicInfo(schema.name if schema else "", count)
+        return BagInfo(reader.path, topics, stats.message_count, stats.message_start_time if stats.message_count else 0,
+                       stats.message_end_time if stats.message_count else 0, False, "")
     topics: dict[str, TopicInfo] = {}
     start, end, count = None, None, 0
     for m in reader.messages():

@@ -25,8 +25,14 @@ from lgrhp_bags.writer import BagWriter
 from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node
 
 
+def offered_qos_yaml(profiles) -> str:
+    """The publishers' own QoS profiles, as rosbag2 writes ``offered_qos_profiles``: a YAML list,
+    one entry per publisher of the topic."""
+    return "".join(qos_yaml(p) for p in profiles)
+
+
 def qos_yaml(profile) -> str:
-    """A QoS profile as rosbag2 writes ``offered_qos_profiles`` (a YAML list of one)."""
+    """One QoS profile as an entry of rosbag2's ``offered_qos_profiles`` list."""
     return (
         f"- history: {int(profile.history)}\n  depth: {int(profile.depth)}\n"
         f"  reliability: {int(profile.reliability)}\n  durability: {int(profile.durability)}\n"
@@ -80,7 +86,8 @@ class Recorder(Node):
             qos = self._qos_for(topic)
             if qos is None:
                 continue  # only subscribers so far: wait for a publisher to learn its QoS
-            self.writer.add_topic(topic, type_name, qos_yaml(qos), definition)
+            offered = [p.qos_profile for p in self.get_publishers_info_by_topic(topic)]
+            self.writer.add_topic(topic, type_name, offered_qos_yaml(offered), definition)
             # without QoS event handlers: the QoS is the publishers' own, and each handler is
             # one more waitable per wake-up at ~1700 messages/s
             self._subs[topic] = self.create_subscription(

@@ -43,3 +43,24 @@ def test_writer_metadata_and_info(tmp_path):
     assert meta["topics_with_message_count"][0]["topic_metadata"]["type"] == "lgrhp_msgs/msg/CycleReport"
     info = bag_info(tmp_path / "b")
     assert info.message_count == 5 and not info.truncated and abs(info.duration_s - 0.04) < 1e-9
+
+
+def test_info_of_a_closed_bag_comes_from_its_summary_and_agrees_with_a_scan(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    from lgrhp_bags.reader import BagReader
+    from lgrhp_msgs.msg import CycleReport
+
+    w = BagWriter(tmp_path / "b", chunk_size_bytes=256)
+    w.add_topic("/r", "lgrhp_msgs/msg/CycleReport")
+    w.add_topic("/s", "lgrhp_msgs/msg/CycleReport")
+    w.add_topic("/never", "lgrhp_msgs/msg/CycleReport")
+    for i in range(40):
+        w.write("/r" if i % 4 else "/s", serialize_message(CycleReport(cycle=i)), log_time_ns=2_000_000_000 + i * 1_000_000)
+    w.close()
+    assert BagReader(tmp_path / "b").summary().statistics.message_count == 40
+    fast, scanned = bag_info(tmp_path / "b"), bag_info(tmp_path / "b", scan=True)
+    assert (fast.message_count, fast.start_ns, fast.end_ns, fast.truncated) == (40, 2_000_000_000, 2_039_000_000, False)
+    assert {t: (i.type_name, i.count) for t, i in fast.topics.items()} == \
+        {t: (i.type_name, i.count) for t, i in scanned.topics.items()} == \
+        {"/r": ("lgrhp_msgs/msg/CycleReport", 30), "/s": ("lgrhp_msgs/msg/CycleReport", 10)}
