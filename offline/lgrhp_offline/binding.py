@@ -45,8 +45,9 @@ def outward_failures(episodes_csv: Path, family: str = "CS2-any") -> list[dict]:
 
 def failing_start(family: str, seed: int, ground_truth_dir: Path, cache: Path) -> dict | None:
     """The ground truth's start of the cycle it fails in the window (None: it no longer fails)."""
-    from lgrhp_core.cycle import FAILED, CycleStart
+    from lgrhp_core.cycle import FAILED
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
+    from lgrhp_offline.evaluate import window_start
     from lgrhp_planner.rhp import RhpLoop
     from lgrhp_planner.to.formulation import baseline
 
@@ -54,8 +55,7 @@ def failing_start(family: str, seed: int, ground_truth_dir: Path, cache: Path) -
         return json.loads(cache.read_text()) or None
     terrain = generate_terrain(family, seed)
     first, count = episode_window(terrain)
-    start_file = ground_truth_dir / f"{terrain.name}_cycle{first:02d}.json"
-    start = CycleStart.from_dict(json.loads(start_file.read_text()))
+    start = window_start(terrain, first, ground_truth_dir, baseline(3).built)  # the evaluation's, cached
     episode = RhpLoop(baseline(3), online=False).run_episode(terrain, max_cycles=first + count, start=start)
     failed = [(s, r) for s, r in zip(episode.starts, episode.reports) if r.status == FAILED]
     out = {"start": failed[0][0].to_dict(), "status": failed[0][1].solver_status} if failed else {}
