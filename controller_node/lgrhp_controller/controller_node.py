@@ -48,6 +48,7 @@ from lgrhp_controller.reference import standing_reference
 from lgrhp_controller.tracking import PlanSchedule
 from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
 from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import load_config
 from lgrhp_core.cycle import EPISODE_DONE, STANDING, STEP_MODE_NAMES, StepStart
 from lgrhp_core.stance import initial_feet
 from lgrhp_core.terrain import TerrainError
@@ -65,7 +66,9 @@ class Controller(Node):
         # no parameter services: the lean executor spins it (500 state messages per second)
         super().__init__("controller", start_parameter_services=False, parameter_overrides=[
             Parameter("start_type_description_service", value=False)])
-        p = declare_parameters(self)
+        cfg = load_config()["controller"]
+        # the loop's timing and the command latency: the controller section's values unless set
+        p = declare_parameters(self, extra={**cfg["loop"], "command_latency_periods": int(cfg["command_latency_periods"])})
         self.mode = p["mode"]
         if self.mode not in ("synchronized", "realtime"):
             self.get_logger().error(f"unknown mode {self.mode!r} (expected 'synchronized' or 'realtime')")
@@ -77,7 +80,7 @@ class Controller(Node):
         self.wbc = WholeBodyController()
         cfg = self.wbc.cfg
         # the loop's timing: the config's values unless set as parameters
-        self.loop_cfg = {name: self.declare_parameter(name, value).value for name, value in cfg["loop"].items()}
+        self.loop_cfg = {name: p[name] for name in cfg["loop"]}
         self.fall_com_error_m = float(cfg["fall_com_error_m"])
         self.schedule = None  # built with the terrain
         self.names = self.wbc.joint_names
@@ -94,8 +97,7 @@ class Controller(Node):
         self.started_wall = time.monotonic()
         # commands are for the state's time plus this many control periods: the controller
         # computes while the synchronized simulator steps (the two run in parallel)
-        self.latency_periods = int(self.declare_parameter(
-            "command_latency_periods", int(cfg["command_latency_periods"])).value)
+        self.latency_periods = int(p["command_latency_periods"])
         self.period_s = float(cfg["control_period_s"])
         self.period_ns = int(round(self.period_s * 1e9))
         self.last_tau = np.zeros(self.wbc.na)

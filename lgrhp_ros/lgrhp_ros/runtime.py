@@ -14,6 +14,7 @@ import sys
 from typing import Callable
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 
 from lgrhp_core.config import load_config
@@ -38,11 +39,16 @@ def node_defaults(node_name: str) -> dict:
     return dict(load_config().get("nodes", {}).get(node_name, {}))
 
 
-def declare_parameters(node, node_name: str | None = None) -> dict:
+def declare_parameters(node, node_name: str | None = None, extra: dict | None = None) -> dict:
     """Declare every parameter the configuration lists for this node (defaults from
-    ``nodes.<name>``), and return {name: value} as overridden by ``--ros-args -p``."""
-    defaults = node_defaults(node_name or node.get_name())
-    return {name: node.declare_parameter(name, value).value for name, value in defaults.items()}
+    ``nodes.<name>``, plus ``extra`` {name: default} taken from other sections), and return
+    {name: value} as overridden by ``--ros-args -p``. All are read-only: a node reads its
+    parameters once, at start-up, so a change at run time would do nothing (``ros2 param set``
+    is refused, saying so)."""
+    name = node_name or node.get_name()
+    defaults = {**node_defaults(name), **(extra or {})}
+    descriptor = ParameterDescriptor(read_only=True, description=f"read at start-up; default: lgrhp.yaml nodes.{name}")
+    return {key: node.declare_parameter(key, value, descriptor).value for key, value in defaults.items()}
 
 
 def die_with_the_launcher() -> None:

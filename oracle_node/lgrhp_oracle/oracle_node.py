@@ -28,15 +28,16 @@ from lgrhp_oracle.model import CHECKPOINT_DIR, CheckpointError, checkpoint_for_t
 from lgrhp_oracle.predict import predict_objective
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
-from lgrhp_ros.runtime import run_node
+from lgrhp_ros.runtime import declare_parameters, run_node
 
 
 class OracleNode(Node):
     def __init__(self) -> None:
         super().__init__("oracle")
         torch.set_num_threads(1)  # shares the cores with the solver and the simulator
-        self.checkpoint = self.declare_parameter("checkpoint", "").value
-        self.checkpoint_dir = Path(self.declare_parameter("checkpoint_dir", str(CHECKPOINT_DIR)).value)
+        p = declare_parameters(self)
+        self.checkpoint = p["checkpoint"]
+        self.checkpoint_dir = Path(p["checkpoint_dir"] or CHECKPOINT_DIR)
         self.terrain, self.oracle = None, None
         self.create_subscription(TerrainMsg, topics.TERRAIN, self._on_terrain, topics.latched_qos())
         # the cycle starts are subscribed once an oracle is loaded and warmed up: the planner

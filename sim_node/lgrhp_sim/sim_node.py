@@ -128,9 +128,8 @@ class SimNode(Node):
         # executor time on each of the 500 commands per second
         super().__init__("sim", start_parameter_services=False, parameter_overrides=[
             Parameter("start_type_description_service", value=False)])
-        p = declare_parameters(self)
-        self.control_period_s = float(self.declare_parameter(
-            "control_period_s", float(load_config()["controller"]["control_period_s"])).value)
+        p = declare_parameters(self, extra={"control_period_s": float(load_config()["controller"]["control_period_s"])})
+        self.control_period_s = float(p["control_period_s"])
         self.mode, self.duration_s, terrain_file = p["mode"], float(p["duration_s"]), p["terrain_file"]
         self.rtf_log_period_s, self.auxiliary_period_s = float(p["rtf_log_period_s"]), float(p["auxiliary_period_s"])
         self.next_auxiliary_s = -1.0

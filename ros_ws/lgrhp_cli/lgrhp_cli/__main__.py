@@ -181,7 +181,21 @@ def _bag_play(args: argparse.Namespace) -> int:
     return subprocess.call(cmd, env=ros_environment(domain, log_dir))
 
 
+BENCHMARKS = {
+    "planner": "the TO's solve time against the budget, every method on the same ground-truth cycles, and solvers",
+    "closed-loop": "the receding-horizon loop through real graph runs on held-out terrains (both modes, both methods)",
+    "soak": "one graph, many episodes: memory and open descriptors of every node (--sim: with the simulator)",
+    "sim": "the simulator's speed: a MuJoCo step, and the node against a trivial controller",
+}
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
+    if args.what is None:
+        print("usage: ./lgrhp bench NAME [options]; ./lgrhp bench NAME --help lists a benchmark's options\n")
+        for name, what in BENCHMARKS.items():
+            print(f"  {name:<12} {what}")
+        print("\nEach writes its table under benchmarks/ and its section of docs/results.md.")
+        return 0 if {"-h", "--help"} & set(args.bench_args) else 2
     if args.what == "planner":
         from lgrhp_offline.bench_planner import main as bench_main
 
@@ -291,8 +305,7 @@ def main(argv: list[str] | None = None) -> int:
     bag.set_defaults(func=cmd_bag)
 
     bench = sub.add_parser("bench", help="benchmarks (print tables, write results under benchmarks/)", add_help=False)
-    bench.add_argument("what", choices=["planner", "closed-loop", "sim", "soak"],
-                       help="which benchmark; its own options follow (--help)")
+    bench.add_argument("what", nargs="?", choices=list(BENCHMARKS), help="which benchmark; its own options follow (--help)")
     bench.set_defaults(func=cmd_bench, bench_args=[])
 
     datagen = sub.add_parser("datagen", help="the oracle's data set from 3-step-PH baseline rollouts (resumable)", add_help=False)

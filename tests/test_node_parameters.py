@@ -1,0 +1,28 @@
+"""Node parameters: declared from the configuration, set at start-up with --ros-args, and
+read-only afterwards (a node reads them once, so a change at run time is refused)."""
+from __future__ import annotations
+
+from ros_helpers import venv_script
+
+
+def test_a_started_node_refuses_to_change_a_parameter(processes, rcl_node):
+    import rclpy
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters
+
+    processes.start("terrain", [venv_script("lgrhp-terrain"), "--ros-args", "-p", "seed:=3"])
+    get = rcl_node.create_client(GetParameters, "/terrain/get_parameters")
+    put = rcl_node.create_client(SetParameters, "/terrain/set_parameters")
+    assert get.wait_for_service(timeout_sec=60) and put.wait_for_service(timeout_sec=10)
+
+    def call(client, request):
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(rcl_node, future, timeout_sec=20)
+        return future.result()
+
+    values = call(get, GetParameters.Request(names=["seed", "family", "episodes"])).values
+    assert [values[0].integer_value, values[1].string_value, values[2].integer_value] == [3, "CS1", 1]  # override, config
+    new = Parameter(name="seed", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=5))
+    result = call(put, SetParameters.Request(parameters=[new])).results[0]
+    assert not result.successful and "read-only" in result.reason, result
+    assert call(get, GetParameters.Request(names=["seed"])).values[0].integer_value == 3
