@@ -7,6 +7,7 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from lgrhp_ros.env import DomainIdLease, ros_environment
 
@@ -35,8 +36,10 @@ class GraphRun:
     domain_id: int
 
 
-def launch(nodes: dict[str, str], run_dir: Path, duration_s: float | None = None) -> GraphRun:
-    """Run the launcher in the foreground with ``nodes`` ({name: command line})."""
+def launch(nodes: dict[str, str], run_dir: Path, duration_s: float | None = None,
+           on_poll: Callable[[], None] | None = None) -> GraphRun:
+    """Run the launcher in the foreground with ``nodes`` ({name: command line}); ``on_poll()`` is
+    called every 0.2 s while it runs (e.g. to show the nodes' progress)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     with DomainIdLease() as lease:
         cmd = [str(repo_root() / "ros_ws" / "launch_graph.sh"), "--run-dir", str(run_dir),
@@ -47,7 +50,12 @@ def launch(nodes: dict[str, str], run_dir: Path, duration_s: float | None = None
         env = ros_environment(lease.domain_id, run_dir / "logs")
         proc = subprocess.Popen(cmd, env=env)
         try:
+            while on_poll is not None and proc.poll() is None:
+                on_poll()
+                time.sleep(0.2)
             code = proc.wait()
+            if on_poll is not None:
+                on_poll()
         except KeyboardInterrupt:
             # Ctrl-C reached the launcher too; let it stop its nodes
             code = proc.wait()

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -79,6 +80,39 @@ def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code:
     return problems
 
 
+class Progress:
+    """Prints the run as it happens: one line per planned cycle (the planner's) and the steps
+    walked (the controller's step starts), read from the nodes' logs."""
+
+    CYCLE = re.compile(r"\]: (cycle \d+: \w+ .*)$")
+    STEP = re.compile(r"\]: t = ([0-9.]+) s: (EXECUTING|FALLBACK|STANDING)(?: cycle (\d+))?(.*)$")
+
+    def __init__(self, logs: Path, cycles: int) -> None:
+        self.logs, self.cycles, self.offsets, self.walked = logs, cycles, {}, 0
+
+    def _new_lines(self, name: str) -> list[str]:
+        path = self.logs / f"{name}.log"
+        if not path.exists():
+            return []
+        with path.open("rb") as f:
+            f.seek(self.offsets.get(name, 0))
+            data = f.read()
+        complete = data[: data.rfind(b"\n") + 1]
+        self.offsets[name] = self.offsets.get(name, 0) + len(complete)
+        return complete.decode(errors="replace").splitlines()
+
+    def __call__(self) -> None:
+        for line in self._new_lines("planner"):
+            if m := self.CYCLE.search(line):
+                print(f"  planner: {m.group(1)}", flush=True)
+        for line in self._new_lines("controller"):
+            if (m := self.STEP.search(line)) and m.group(2) == "EXECUTING":
+                self.walked += 1
+                print(f"  robot: step {self.walked} of {self.cycles} starts at t = {float(m.group(1)):.2f} s", flush=True)
+            elif m and m.group(2) == "FALLBACK":
+                print(f"  robot: FALLBACK at t = {float(m.group(1)):.2f} s{m.group(4)}", flush=True)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from lgrhp_bags.reader import BagError, bag_info
     from lgrhp_core.terrain import TerrainError
@@ -104,7 +138,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"lgrhp run: {exc}", file=sys.stderr)
         return 2
     print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; {cycles} cycles; logs in {run_dir / 'logs'}", flush=True)
-    result = launch(nodes, run_dir, duration_s=args.duration)
+    result = launch(nodes, run_dir, duration_s=args.duration, on_poll=Progress(run_dir / "logs", cycles))
     bag = bag_dir / name
     print()
     if bag.exists():
