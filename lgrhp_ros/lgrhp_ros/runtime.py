@@ -8,6 +8,7 @@ SIGTERM, or the node raising SystemExit with its exit status). Node defaults com
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import os
 import signal
 import sys
@@ -76,6 +77,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
     The node may define ``close()``: it is called once on the way out (after SIGINT or
     SIGTERM too), before the context shuts down, e.g. to finalise a file.
     """
+    faulthandler.enable()  # a crash in a binding prints the Python stack into the node's log
     rclpy.init(args=sys.argv if args is None else args)
     die_with_the_launcher()  # after init: rclpy's SIGTERM handler stops the node cleanly
     node = None

@@ -17,7 +17,9 @@ the others every ``auxiliary_period_s``:
   pose = the base in the world; twist = the base's linear and angular velocity expressed in the
   BASE frame (the child frame, as Odometry defines it, and Pinocchio's free-flyer velocity);
 - ``/lgrhp/foot_wrenches/left`` and ``/right`` (geometry_msgs/WrenchStamped): the contact
-  wrench on the foot, world axes (frame_id ``world``), torque about the foot's sole frame origin;
+  wrench on the foot in the sole frame it is expressed in (frame_id ``left_sole_link`` /
+  ``right_sole_link``, the config's ``robot.sole_frames``): force and torque about the sole
+  frame's origin, in its axes (z along the sole's normal);
 - ``/lgrhp/sim/real_time_factor`` (std_msgs/Float64): simulated / wall time over the last
   ``rtf_log_period_s`` (also logged, and over the whole run at exit).
 
@@ -233,8 +235,9 @@ class SimNode(Node):
         state.joint_names = list(self.sim.joint_names)
         base = self._msgs["base"]
         base.header.frame_id, base.child_frame_id = "world", base_link
-        for w in self._msgs["wrench"].values():
-            w.header.frame_id = "world"
+        sole_frames = load_config()["robot"]["sole_frames"]
+        for foot, w in self._msgs["wrench"].items():
+            w.header.frame_id = sole_frames["left" if foot == LEFT else "right"]
         self.get_logger().info(
             f"MuJoCo Talos on terrain {terrain.name or '(unnamed)'} ({len(terrain.surfaces)} surfaces) "
             f"built in {time.perf_counter() - t0:.2f} s; mode {self.mode}, control period "
@@ -301,7 +304,7 @@ class SimNode(Node):
         self.pub_base.publish(base)
         msgs["clock"].clock = stamp
         self.pub_clock.publish(msgs["clock"])
-        wrenches = sim.foot_wrenches()
+        wrenches = sim.foot_wrenches(in_sole_frame=True)
         for foot in self._feet:
             w, ws = wrenches[foot], msgs["wrench"][foot]
             ws.header.stamp = stamp

@@ -209,10 +209,11 @@ class TalosSim:
         return self.data.actuator_force[self._act].copy()
 
     # --- contacts ----------------------------------------------------------------------
-    def foot_wrenches(self) -> dict[int, np.ndarray]:
+    def foot_wrenches(self, in_sole_frame: bool = False) -> dict[int, np.ndarray]:
         """Measured contact wrench on each foot {LEFT, RIGHT: (6,)}: the force the terrain applies
-        on the foot [N] and its torque about the foot's sole site [N m], both in world axes, from
-        the contact forces of the last step's constraint solution.
+        on the foot [N] and its torque about the foot's sole site [N m], in world axes (or, with
+        ``in_sole_frame``, in the sole frame's axes), from the contact forces of the last step's
+        constraint solution.
 
         MuJoCo's ``mj_rnePostConstraint`` sums every constraint force acting on a body into
         ``cfrc_ext`` (torque, force; world axes, about the subtree CoM of the body's root): for a
@@ -233,6 +234,9 @@ class TalosSim:
             w[3] = torque[0] + r[1] * force[2] - r[2] * force[1]
             w[4] = torque[1] + r[2] * force[0] - r[0] * force[2]
             w[5] = torque[2] + r[0] * force[1] - r[1] * force[0]
+            if in_sole_frame:
+                rot = d.site_xmat[site].reshape(3, 3)  # sole axes in the world
+                w[:3], w[3:] = rot.T @ w[:3], rot.T @ w[3:]
             out[foot] = w
         return out
 

@@ -62,7 +62,8 @@ def test_synchronized_sim_steps_only_on_commands(tmp_path, processes, rcl_node):
     assert joint_states and np.allclose(joint_states[-1].position, first.joint_position)
     assert np.allclose([bases[-1].pose.pose.position.z, bases[-1].pose.pose.orientation.w],
                        [first.base_pose[2], first.base_pose[6]])
-    assert wrenches and wrenches[-1].wrench.force.z > 0   # the left foot carries weight
+    assert wrenches and wrenches[-1].wrench.force.z > 0   # the left foot carries weight, along its sole's normal
+    assert wrenches[-1].header.frame_id == "left_sole_link"
 
     names = list(first.joint_names)
     hold = np.array(first.joint_position)
