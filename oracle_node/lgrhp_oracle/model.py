@@ -33,11 +33,10 @@ class CheckpointError(RuntimeError):
     """A missing, corrupt or mismatched oracle checkpoint."""
 
 
-#: which family's oracle serves the terrains of a family: CS2 (the paper's downhill-forward large
-#: slope) is served by the oracle trained on CS2-any (any direction, forward included) until a
-#: CS2 data set is generated; a terrain of another family (flat, a custom file) by the CS1 oracle,
-#: trained on moderate slopes
-ORACLE_OF_FAMILY = {"CS1": "CS1", "CS2": "CS2-any", "CS2-any": "CS2-any"}
+#: which family's oracle serves the terrains of a family. CS2 has its own: on CS2's 20 validation
+#: episodes the oracle trained on CS2 walks 20 (seeds 0, 1: 19), the CS2-any one 19. A terrain of
+#: another family (flat, a custom file) is served by the CS1 oracle, trained on moderate slopes
+ORACLE_OF_FAMILY = {"CS1": "CS1", "CS2": "CS2", "CS2-any": "CS2-any"}
 ORACLE_FAMILIES = tuple(sorted(set(ORACLE_OF_FAMILY.values())))
 
 
