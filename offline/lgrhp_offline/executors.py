@@ -20,6 +20,8 @@ R = TypeVar("R")
 
 #: how often a task that raised (or whose worker was lost) is run again on a Dask cluster
 DASK_RETRIES = 2
+#: how long to try to reach a scheduler before saying none answers [s]
+CONNECT_TIMEOUT_S = 10.0
 
 
 class TaskExecutor(Protocol):
@@ -64,7 +66,12 @@ class DaskExecutor:
         tasks = list(tasks)
         if not tasks:
             return
-        with Client(self.address) as client:
+        try:
+            client = Client(self.address, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError) as exc:
+            raise RuntimeError(f"no Dask scheduler answers at {self.address} within {CONNECT_TIMEOUT_S:.0f} s "
+                               f"(start one with: dask scheduler; see the README): {exc}") from None
+        with client:
             futures = client.map(fn, tasks, pure=False, retries=self.retries)
             for f in dask_completed(futures):
                 yield f.result()

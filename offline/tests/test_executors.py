@@ -65,3 +65,13 @@ def test_a_failed_task_and_a_lost_worker_are_retried(tmp_path, cluster):
     assert list(failed) == [10]
     lost = DaskExecutor(cluster).map_unordered(_kills_its_worker_once, [(str(tmp_path / "k"), 5), (str(tmp_path / "k2"), 1)])
     assert sorted(lost) == [3, 15]
+
+
+def test_an_unreachable_scheduler_is_a_clear_error_and_loses_no_shard(tmp_path):
+    (tmp_path / "CS1").mkdir(parents=True)
+    shard = tmp_path / "CS1" / "shard_00000.npz"
+    np.savez(shard, cycle=np.array([0]))
+    with pytest.raises(RuntimeError, match="no Dask scheduler answers at tcp://127.0.0.1:9"):
+        datagen_main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--scheduler", "tcp://127.0.0.1:9",
+                      "--out", str(tmp_path)])
+    assert shard.exists()  # the finished shard is kept
