@@ -122,6 +122,14 @@ class LeanExecutor:
             while self.context.ok():
                 self.spin_once()
         finally:
+            # the wait set holds raw pointers to the node's entities: it goes first, now, rather
+            # than whenever the garbage collector gets to it (possibly after the node's entities
+            # or the context are gone: a segmentation fault in whatever Python code runs then)
+            wait_set = getattr(self, "_wait_set", None)
+            self._wait_set, self._sub_handles, self._timer_handles, self._guard_handles = None, [], [], []
+            self._subs_by_pointer, self._signature = {}, None
+            if wait_set is not None:
+                wait_set.destroy_when_not_in_use()
             self._sigint_gc.destroy()
 
 

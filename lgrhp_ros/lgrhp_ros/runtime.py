@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import faulthandler
+import gc
 import os
 import signal
 import sys
@@ -106,6 +107,9 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
             raise
         print(f"[{getattr(node, 'get_name', lambda: 'node')()}] stopped while working", file=sys.stderr, flush=True)
     finally:
+        # cyclic garbage holding rcl objects dies now, while the node and the context it needs
+        # are still alive, not in the middle of close() (the recorder's exit segfault)
+        gc.collect()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
