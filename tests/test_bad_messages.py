@@ -114,3 +114,21 @@ def test_the_controller_logs_and_survives_bad_messages_and_the_recorder_keeps_th
     info = bag_info(tmp_path / "bad")
     for topic, count in published.items():
         assert info.topics[topic].count == count, (topic, info.topics[topic].count, count)
+
+
+def test_the_simulator_waits_out_an_invalid_terrain_message(processes, rcl_node):
+    from lgrhp_core.terrain_gen import generate_terrain
+    from lgrhp_msgs.msg import Terrain as TerrainMsg
+    from lgrhp_ros.conversions import terrain_to_msg
+
+    sim = processes.start("sim", [venv_script("lgrhp-sim"), "--ros-args", "-p", "mode:=synchronized"])
+    terrain_pub = rcl_node.create_publisher(TerrainMsg, topics.TERRAIN, topics.latched_qos())
+    assert _spin_until(rcl_node, lambda: terrain_pub.get_subscription_count() > 0, 60), sim.log_path.read_text()
+    bad = terrain_to_msg(generate_terrain("flat", 0))
+    bad.surfaces[1].vertices_w[2] = bad.surfaces[1].vertices_w[1]
+    terrain_pub.publish(bad)
+    assert _spin_until(rcl_node, lambda: "invalid terrain message" in sim.log_path.read_text(), 20)
+    assert sim.poll() is None, "the simulator must keep running after a bad terrain"
+    terrain_pub.publish(terrain_to_msg(generate_terrain("flat", 0)))
+    assert _spin_until(rcl_node, lambda: "MuJoCo Talos on terrain flat_00000" in sim.log_path.read_text(), 60), \
+        sim.log_path.read_text()
