@@ -114,7 +114,14 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+        if not rclpy.ok():
+            # stopped by a signal, which already shut the context down: destroying the node after
+            # that can crash in the middleware (a segfault in destroy_node, seen in the recorder).
+            # What had to be written is written (close()); the kernel releases the rest.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+        if node is not None:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.shutdown()
     return code
