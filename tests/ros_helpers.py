@@ -51,6 +51,18 @@ class Processes:
                 pass
 
 
+def spin_until(node, predicate, timeout_s: float) -> bool:
+    """Spin ``node`` until ``predicate()`` holds (True) or ``timeout_s`` passes (False)."""
+    import rclpy
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if predicate():
+            return True
+    return False
+
+
 def venv_script(name: str) -> str:
     return str(Path(sys.prefix) / "bin" / name)
 

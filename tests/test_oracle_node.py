@@ -1,23 +1,11 @@
 """oracle_node in its own process answers cycle starts over DDS, and survives bad input."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
+from ros_helpers import spin_until as _spin_until
 from ros_helpers import venv_script
 
 from lgrhp_ros import topics
-
-
-def _spin_until(node, predicate, timeout_s):
-    import rclpy
-
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-        if predicate():
-            return True
-    return False
 
 
 def _checkpoint(path):
