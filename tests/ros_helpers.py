@@ -67,11 +67,13 @@ def venv_script(name: str) -> str:
     return str(Path(sys.prefix) / "bin" / name)
 
 
-def wait_for(predicate, timeout_s: float, period_s: float = 0.05, what: str = "condition"):
+def wait_for(predicate, timeout_s: float, period_s: float = 0.05, what="condition"):
+    """Poll ``predicate`` until it is truthy; ``what`` (a string, or a callable for a description
+    made at the time of the failure) names what was waited for."""
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         value = predicate()
         if value:
             return value
         time.sleep(period_s)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what() if callable(what) else what}")

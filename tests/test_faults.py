@@ -71,6 +71,17 @@ def walking(tmp_path: Path) -> bool:
     return log.exists() and "cycle 0:" in log.read_text(errors="replace")
 
 
+def left_over(marker: str, logs: Path) -> str:
+    """The processes of the run still alive, each with the tail of its node's log."""
+    lines = []
+    for pid, cmd in marker_pids(marker).items():
+        lines.append(f"{pid}: {cmd}")
+        for node in NODES:
+            if f"lgrhp-{node}" in cmd and (logs / f"{node}.log").exists():
+                lines += ["    " + line for line in (logs / f"{node}.log").read_text(errors="replace").splitlines()[-15:]]
+    return "\n".join(lines)
+
+
 def crash_lines(log: Path) -> list[str]:
     text = log.read_text(errors="replace") if log.exists() else ""
     return [line for line in text.splitlines() if re.search(r"Segmentation fault|core dumped|Traceback|Fatal Python", line)]
@@ -94,7 +105,9 @@ def test_killing_a_node_stops_the_graph_cleanly(victim, tmp_path, run_marker):
         if proc.poll() is None:
             proc.kill()
     # nothing of the run is left, the launcher's death included
-    wait_for(lambda: not marker_pids(run_marker), 20, what=f"every process of the run to exit: {marker_pids(run_marker)}")
+    logs = tmp_path / "run" / "logs"
+    wait_for(lambda: not marker_pids(run_marker), 20,
+             what=lambda: f"every process of the run to exit: {left_over(run_marker, logs)}")
     assert proc.returncode != 0, out
     assert "run FAILED" in out, out
     if victim == "launcher":
@@ -107,7 +120,6 @@ def test_killing_a_node_stops_the_graph_cleanly(victim, tmp_path, run_marker):
     assert info.topics["/lgrhp/terrain"].count == 1 and info.topics["/lgrhp/robot_state"].count > 0
     # every other node exited cleanly: status 0 as the launcher saw it (or, the launcher killed,
     # on its parent's death signal), and no crash in its log
-    logs = tmp_path / "run" / "logs"
     launcher_log = out
     for node in NODES:
         if node == victim:

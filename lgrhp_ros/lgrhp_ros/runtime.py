@@ -66,6 +66,24 @@ def die_with_the_launcher() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+#: the longest a node's wait blocks before it looks at the context again [s]
+SHUTDOWN_POLL_S = 0.25
+
+
+def spin_until_shutdown(node) -> None:
+    """rclpy.spin, but each wait ends after :data:`SHUTDOWN_POLL_S`: rclpy's signal handler wakes
+    the executor before it shuts the context down, so an executor that looks at the context
+    between the two and then waits without a timeout sleeps forever (a terrain node outlived
+    its killed launcher in CI that way: no message comes to wake it)."""
+    executor = rclpy.get_global_executor()  # as rclpy.spin: it lives as long as the process
+    executor.add_node(node)
+    try:
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=SHUTDOWN_POLL_S)
+    finally:
+        executor.remove_node(node)
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False) -> int:
     """Create the node with ``make_node()`` (its class) after rclpy.init, spin it, and return an
     exit code.
@@ -95,7 +113,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
                 if not node.step():
                     break
         else:
-            rclpy.spin(node)
+            spin_until_shutdown(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:
