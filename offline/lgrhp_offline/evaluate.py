@@ -41,7 +41,7 @@ from lgrhp_core import methods
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleStart
 from lgrhp_core.methods import display_name
-from lgrhp_core.terrain_gen import DOWNHILL_DIRECTIONS, downhill_direction, large_slope_cycle
+from lgrhp_core.terrain_gen import DOWNHILL_DIRECTIONS, downhill_direction, generate_terrain, large_slope_cycle
 from lgrhp_offline.paths import EVALUATION_DIR
 from lgrhp_offline.results import publish
 
@@ -149,11 +149,23 @@ def format_tables(results: dict, episode_rows: list[dict] = ()) -> str:
 
 def add_large_slope_columns(episode_rows: list[dict], terrains: list) -> None:
     """Give every episode row the steepest landing's slope and downhill direction
-    (``large_slope_deg``, ``downhill_azimuth_deg``, ``downhill_direction``) when its terrain is in
-    ``terrains`` and of a family with a large slope (CS2); blank otherwise."""
+    (``large_slope_deg``, ``downhill_azimuth_deg``, ``downhill_direction``) when its terrain is of
+    a family with a large slope (CS2, CS2-any); blank otherwise. A row whose terrain is not in
+    ``terrains`` (kept from an earlier run by ``--merge``) has its generated terrain made again
+    from its name (``<family>_<seed>``)."""
     families = load_config()["terrain"]["families"]
     geometry = {}
-    for terrain in terrains:
+    known = {t.name for t in terrains}
+    regenerated = []
+    for row in episode_rows:
+        name, family = row["terrain"], row["family"]
+        if name in known or "large_slope_deg" not in families.get(family, {}):
+            continue
+        prefix, _, seed = name.rpartition("_")
+        if prefix == family and seed.isdigit():
+            regenerated.append(generate_terrain(family, int(seed)))
+            known.add(name)
+    for terrain in [*terrains, *regenerated]:
         if "large_slope_deg" in families.get(terrain.family, {}):
             step_index = 2 + large_slope_cycle(terrain)
             azimuth, direction = downhill_direction(terrain, step_index)

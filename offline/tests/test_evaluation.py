@@ -139,13 +139,16 @@ def test_episodes_counted_by_the_large_slopes_downhill_direction():
     terrains = [generate_terrain("CS2", s) for s in (4, 9, 14)] + [generate_terrain("CS1", 4)]
     rows = [{"family": t.family, "terrain": t.name, "method": "LG-RHP", "outcome": o}
             for t, o in zip(terrains, ["success", "fail", "timeout", "success"])]
-    rows.append({"family": "CS2", "terrain": "CS2_99999", "method": "LG-RHP", "outcome": "success"})  # not evaluated now
+    # kept from an earlier run (--merge of another family): its terrain is made again from its name
+    rows.append({"family": "CS2-any", "terrain": "CS2-any_00024", "method": "LG-RHP", "outcome": "fail"})
     add_large_slope_columns(rows, terrains)
-    assert rows[3]["downhill_direction"] == "" and rows[4]["downhill_direction"] == ""
+    assert rows[3]["downhill_direction"] == ""
+    kept = generate_terrain("CS2-any", 24)
+    assert rows[4]["downhill_direction"] == downhill_direction(kept, 2 + large_slope_cycle(kept))[1] != ""
     for row, terrain in zip(rows[:3], terrains):
         assert row["downhill_direction"] == downhill_direction(terrain, 2 + large_slope_cycle(terrain))[1]
         assert row["large_slope_deg"] >= 17.0
-    counts = success_by_downhill(rows)
+    counts = success_by_downhill(rows[:4])
     assert list(counts) == [("CS2", "LG-RHP")]
     cells = counts[("CS2", "LG-RHP")]
     assert sum(c["episodes"] for c in cells.values()) == 3
