@@ -9,7 +9,8 @@ step (x*, p*, T*). Features in the contact-foot frame are computed from these at
 time, so the raw data does not depend on the feature spec.
 
 One compressed shard per terrain (``<out>/<family>/shard_<seed>.npz``) makes the job
-resumable: existing shards are skipped. ``manifest.json`` records seeds, split, versions and
+resumable: existing shards are skipped (a truncated one, or one of another spec, is set aside
+as ``*.broken`` and made again). ``manifest.json`` records seeds, split, versions and
 counts. Array shapes per shard with M samples and n = ``NEXT_SURFACES`` next surfaces:
 x0 (M, 9), swing_foot (M,), foot_pos_w (M, 2, 3) [left, right], stand_surfaces_w (M, 2, 4, 3)
 [left, right], next_surfaces_w (M, n, 4, 3), goal_com_pos_w (M, 3), target_state (M, 9),
@@ -51,6 +52,58 @@ class TerrainTask:
 
 SAMPLE_COLUMNS = ("x0", "swing_foot", "foot_pos_w", "stand_surfaces_w", "next_surfaces_w", "goal_com_pos_w",
                   "target_state", "target_contact_w", "target_durations_s", "time_budget_s", "solve_time_s", "cycle")
+#: each column's shape per sample (the spec a shard is checked against)
+SAMPLE_SHAPES = {"x0": (9,), "swing_foot": (), "foot_pos_w": (2, 3), "stand_surfaces_w": (2, 4, 3),
+                 "next_surfaces_w": (NEXT_SURFACES, 4, 3), "goal_com_pos_w": (3,), "target_state": (9,),
+                 "target_contact_w": (3,), "target_durations_s": (3,), "time_budget_s": (), "solve_time_s": (),
+                 "cycle": ()}
+
+
+class ShardError(ValueError):
+    """A data shard that cannot be used: unreadable (truncated), or of another spec."""
+
+
+def read_shard(path: Path) -> dict[str, np.ndarray]:
+    """A shard's columns, checked against :data:`SAMPLE_SHAPES`; raises ShardError naming the
+    file and what is wrong with it."""
+    import zipfile
+
+    path = Path(path)
+    try:
+        with np.load(path) as d:
+            cols = {k: d[k] for k in d.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ShardError(f"data shard {path} is unreadable (truncated?): {exc}") from None
+    missing = [k for k in SAMPLE_COLUMNS if k not in cols]
+    if missing:
+        raise ShardError(f"data shard {path} is of another spec: no column {', '.join(missing)}")
+    rows = {len(v) for v in cols.values()}
+    if len(rows) != 1:
+        raise ShardError(f"data shard {path} has columns of different lengths {sorted(rows)}")
+    if rows.pop() == 0:
+        return cols  # every cycle of the rollout failed: no samples, and no shapes to check
+    for k, shape in SAMPLE_SHAPES.items():
+        if cols[k].shape[1:] != shape:
+            raise ShardError(f"data shard {path} is of another spec: {k} has samples of shape {cols[k].shape[1:]}, "
+                             f"expected {shape} (next surfaces: {NEXT_SURFACES})")
+        if not np.all(np.isfinite(cols[k])):
+            raise ShardError(f"data shard {path} has non-finite values in {k}")
+    return cols
+
+
+def finished_shard(path: Path, log=print) -> bool:
+    """Whether a shard is there and usable; a broken one is set aside (renamed ``*.broken``, so
+    it is made again and nothing is deleted) with a message saying why."""
+    if not path.exists():
+        return False
+    try:
+        read_shard(path)
+        return True
+    except ShardError as exc:
+        aside = path.with_name(path.name + ".broken")
+        path.rename(aside)
+        log(f"{exc}; moved to {aside.name}, the terrain is rolled out again")
+        return False
 
 
 def episode_samples(terrain, episode) -> dict[str, list]:
@@ -80,8 +133,9 @@ def write_shard(path: Path, cols: dict[str, list]) -> None:
     """Write sample columns atomically (a half-written shard never looks finished)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez_compressed(tmp, **{k: np.array(v) for k, v in cols.items()})
+    tmp = path.with_name(path.name + ".tmp")  # not matched by shard_*.npz while it is written
+    with open(tmp, "wb") as f:
+        np.savez_compressed(f, **{k: np.array(v) for k, v in cols.items()})
     tmp.rename(path)
 
 
@@ -169,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     families = data_set_families(args.out / "manifest.json",
                                  {f: getattr(args, f.lower().replace("-", "_")) for f in DEFAULT_SEEDS})
     tasks = [TerrainTask(f, s, args.max_cycles) for f, n in families.items() for s in range(n)
-             if not is_test_seed(s) and not (args.out / f / f"shard_{s:05d}.npz").exists()]
+             if not is_test_seed(s) and not finished_shard(args.out / f / f"shard_{s:05d}.npz")]
     args.out.mkdir(parents=True, exist_ok=True)
     summaries = []
     samples = 0
@@ -194,7 +248,7 @@ def shard_starts(terrain, shard_path: Path) -> dict:
     from lgrhp_core.cycle import CycleStart
     from lgrhp_core.terrain_gen import cycle_start_surfaces
 
-    d = np.load(shard_path)
+    d = read_shard(shard_path)
     starts = {}
     for i, cycle in enumerate(d["cycle"].astype(int)):
         under, upcoming = cycle_start_surfaces(terrain, int(cycle))

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lgrhp_offline.datagen import DATA_DIR, is_validation_seed
+from lgrhp_offline.datagen import DATA_DIR, is_validation_seed, read_shard
 from lgrhp_offline.executors import add_executor_arguments
 from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, mirrored_sample, output_targets
 from lgrhp_oracle.model import CHECKPOINT_DIR, Oracle, checkpoint_path, make_network, manifest_hash
@@ -39,7 +39,7 @@ def samples_from_shards(shards: list[Path], mirror: bool = True) -> tuple[np.nda
     terrain and its mirror image are on the same side of the validation split)."""
     xs, ys, seeds = [], [], []
     for shard in shards:
-        d = np.load(shard)
+        d = read_shard(shard)  # ShardError names a truncated shard or one of another spec
         seed = int(Path(shard).stem.split("_")[1])
         for i in range(len(d["cycle"])):
             inp = OracleInput(int(d["swing_foot"][i]), d["x0"][i], d["foot_pos_w"][i], d["stand_surfaces_w"][i],

@@ -30,3 +30,31 @@ def test_tiny_datagen_run_and_resume(tmp_path):
     assert main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
     assert shards[0].stat().st_mtime_ns == mtime  # resumed: nothing recomputed
     assert is_test_seed(4) and not is_test_seed(3)
+
+
+def test_a_truncated_shard_or_one_of_another_spec_is_named_and_made_again(tmp_path, capsys):
+    import pytest
+
+    from lgrhp_offline.datagen import ShardError, read_shard
+    from lgrhp_offline.train import load_samples
+
+    args = ["--cs1", "2", "--cs2", "0", "--max-cycles", "1", "--workers", "1", "--out", str(tmp_path)]
+    assert main(args) == 0
+    good, cut = tmp_path / "CS1" / "shard_00000.npz", tmp_path / "CS1" / "shard_00001.npz"
+    good_bytes = good.read_bytes()
+    cut.write_bytes(cut.read_bytes()[: cut.stat().st_size // 2])  # a copy cut short
+    with pytest.raises(ShardError, match=r"shard_00001\.npz is unreadable"):
+        load_samples(tmp_path, "CS1")
+    # resumed: the truncated shard is set aside (not deleted) and made again, the good one kept
+    assert main(args) == 0
+    assert "shard_00001.npz is unreadable" in capsys.readouterr().out
+    assert (tmp_path / "CS1" / "shard_00001.npz.broken").exists() and good.read_bytes() == good_bytes
+    assert read_shard(cut)["x0"].shape == (1, 9) and load_samples(tmp_path, "CS1")[0].shape[0] == 4
+    # a shard of another spec (other next-surface count), and one without a column
+    cols = dict(read_shard(good))
+    np.savez_compressed(good, **{**cols, "next_surfaces_w": np.zeros((1, NEXT_SURFACES + 1, 4, 3))})
+    with pytest.raises(ShardError, match=r"shard_00000\.npz is of another spec: next_surfaces_w"):
+        load_samples(tmp_path, "CS1")
+    np.savez_compressed(good, **{k: v for k, v in cols.items() if k != "target_state"})
+    with pytest.raises(ShardError, match="no column target_state"):
+        read_shard(good)

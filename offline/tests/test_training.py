@@ -29,6 +29,11 @@ def test_tiny_end_to_end(tmp_path):
     (data / "manifest.json").write_text("{}")
     with pytest.raises(CheckpointError, match="other data"):
         load_oracle(path, manifest=data / "manifest.json")
+    other_spec = tmp_path / "oracle_other_spec.pt"
+    oracle.metadata["feature_spec_version"] = -1  # features computed another way than this code's
+    oracle.save(other_spec)
+    with pytest.raises(CheckpointError, match="uses feature spec -1"):
+        load_oracle(other_spec, family="CS1")
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="unreadable"):
