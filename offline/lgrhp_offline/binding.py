@@ -34,6 +34,10 @@ RELAXATIONS = {
     "|L|, |L_dot| <= 5 -> 20": ({"planner": {"angular_momentum_bound": 20.0}}, 3),
     "horizon 3 -> 4 steps": ({}, 4),
     "no wall-time cap (30 s -> 300 s)": ({"planner": {"ipopt": {"wall_time_cap_s": 300.0}}}, 3),
+    # bounds Talos allows (not one at a time): faces as far out as its reachable CoM hull allows
+    "CoM polytopes grown to the reachable hull": ({"planner": {"com_polytope": "grown"}}, 3),
+    "Talos's bounds (grown polytopes, friction 0.5, edge margin 0)": (
+        {"planner": {"com_polytope": "grown", "foot_edge_margin_m": 0.0}, "contact": {"friction_coefficient": 0.5}}, 3),
 }
 
 

@@ -39,6 +39,9 @@ planner:
   swing_s: [0.7, 1.2]
   nominal_phase_durations_s: [0.25, 0.8, 0.25]
   angular_momentum_bound: 5.0          # |L| and |L_dot| components
+  # CoM kinematic polytopes (lgrhp_planner.kinematics): 'inner' (every data set, oracle and table
+  # was made with it) or 'grown' (each face as far out as Talos's reachable CoM hull allows)
+  com_polytope: inner
   com_polytope_slack_m: 0.0            # > 0 loosens the CoM kinematic polytopes (the analysis of what binds)
   # swing foot (sole centre) relative to a LEFT stance foot, in the stance surface frame [m];
   # mirrored in y for a right stance foot

@@ -286,10 +286,15 @@ def cmd_results(args: argparse.Namespace) -> int:
 
 
 def cmd_polytopes(args: argparse.Namespace) -> int:
-    from lgrhp_planner.kinematics import DATA_FILE, generate
+    import numpy as np
 
-    record = generate(args.samples, args.seed)
-    print(f"wrote {DATA_FILE} ({len(record['b'])} faces from {args.samples} samples)")
+    from lgrhp_planner.kinematics import POLYTOPE_FILES, generate
+
+    records = generate(args.samples, args.seed)
+    for name, record in records.items():
+        inset_cm = 100 * np.asarray(record["face_inset_m"])
+        print(f"wrote {POLYTOPE_FILES[name].name} ({name}: {len(record['b'])} faces from {args.samples} samples, "
+              f"faces {inset_cm.min():.1f}-{inset_cm.max():.1f} cm inside the cloud's extremes)")
     return 0
 
 
