@@ -99,8 +99,34 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     text = bag_report(bag, tmp_path / "report")
     assert "steps walked: 3" in text and (tmp_path / "report" / "com_tracking.png").stat().st_size > 10000
     assert "robot fell: no" in out
+    check_the_video_shows_talos_walking(bag, tmp_path / "video")
 
 
+def check_the_video_shows_talos_walking(bag, out_dir):
+    """./lgrhp bag render on the walk's bag: the MP4 decodes (PyAV) to a frame per 0.1 s simulated,
+    and, seen by the fixed side camera, the robot's pixels (those that differ from the frames'
+    per-pixel median, the background the robot walks past) move along the walk."""
+    import av
+    from PIL import Image
+
+    mp4, sheet = out_dir / "walk.mp4", out_dir / "walk.png"
+    run = subprocess.run([str(REPO / "lgrhp"), "bag", "render", str(bag), "--out", str(mp4), "--sheet", str(sheet),
+                          "--fps", "10", "--camera", "side", "--width", "320", "--height", "180"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    with av.open(str(mp4)) as container:
+        frames = [f.to_ndarray(format="rgb24") for f in container.decode(video=0)]
+    simulated_s = float(re.search(r"([\d.]+) s simulated", run.stdout).group(1))  # the robot states' time span
+    assert simulated_s > 5.0 and abs(len(frames) - (10 * simulated_s + 1)) <= 2 and frames[0].shape == (180, 320, 3)
+    video = np.stack(frames).astype(float)[:, 20:]  # below the caption
+    background = np.median(video, axis=0)
+    columns = []
+    for frame in video:
+        mask = np.abs(frame - background).sum(axis=2) > 60
+        columns.append(np.nonzero(mask)[1].mean() if mask.sum() > 30 else np.nan)
+    first, last = np.nanmean(columns[:5]), np.nanmean(columns[-5:])
+    assert last - first > 15, (first, last)  # the side camera looks along +y: +x is to the right
+    assert Image.open(sheet).size == (3 * 320, 2 * 180)
 def _communicate(proc, timeout_s=600) -> str:
     try:
         out, _ = proc.communicate(timeout=timeout_s)

@@ -195,10 +195,29 @@ def cmd_bag(args: argparse.Namespace) -> int:
             print(bag_report(args.bag, out))
             print(f"\nwrote {out}/(report.md, com_tracking.png, steps_and_cycles.png)")
             return 0
+        if args.bag_command == "render":
+            return _bag_render(args)
     except BagError as exc:
         print(f"lgrhp bag: {exc}", file=sys.stderr)
         return 2
     return 2
+
+
+def _bag_render(args: argparse.Namespace) -> int:
+    from lgrhp_offline.render import RenderError, render
+
+    bag = Path(args.bag)
+    folder = bag.parent if bag.suffix == ".mcap" else bag
+    out = Path(args.out) if args.out else folder.with_name(folder.name + ".mp4")
+    try:
+        r = render(bag, out, fps=args.fps, camera=args.camera, width=args.width, height=args.height,
+                   sheet=Path(args.sheet) if args.sheet else None)
+    except RenderError as exc:
+        print(f"lgrhp bag render: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {r['mp4']} ({r['frames']} frames, {r['simulated_s']:.1f} s simulated, rendered in {r['wall_s']:.1f} s: "
+          f"{r['wall_s'] / max(r['simulated_s'], 1e-9):.2f} s per simulated second) and the contact sheet {r['sheet']}")
+    return 0
 
 
 def _bag_play(args: argparse.Namespace) -> int:
@@ -341,6 +360,15 @@ def main(argv: list[str] | None = None) -> int:
     play.add_argument("--topics", nargs="+", help="only these topics")
     play.add_argument("--domain-id", type=int, help="ROS domain id (default: $ROS_DOMAIN_ID or 0)")
     play.add_argument("--start-delay", type=float, default=1.0, help="[s] wait for subscribers before playing")
+    render = bag_sub.add_parser("render", help="an MP4 of the robot walking (MuJoCo, offscreen) and a PNG contact sheet")
+    render.add_argument("bag", help="bag folder or .mcap file (recorded with the simulator)")
+    render.add_argument("--out", help="the MP4 (default: <bag>.mp4 next to the bag folder)")
+    render.add_argument("--sheet", help="the contact sheet PNG (default: the MP4's name with .png)")
+    render.add_argument("--fps", type=float, default=30.0, help="frames per simulated second")
+    render.add_argument("--camera", choices=["follow", "side", "top"], default="follow",
+                        help="follow: behind the robot's right; side: fixed, the walk crosses the image; top: from above")
+    render.add_argument("--width", type=int, default=960)
+    render.add_argument("--height", type=int, default=540)
     bag.set_defaults(func=cmd_bag)
 
     bench = sub.add_parser("bench", help="benchmarks (print tables, write results under benchmarks/)", add_help=False)

@@ -1,0 +1,334 @@
+"""Video of a recorded run (``./lgrhp bag render BAG``): the robot replayed from the bag.
+
+The recorded robot states (/lgrhp/robot_state, the simulator's every control period) pose the
+MuJoCo Talos model on the recorded terrain (/lgrhp/terrain), rendered offscreen with MuJoCo's
+``Renderer`` (``MUJOCO_GL=egl`` by default: no display needed). Drawn over it, from the bag:
+the CoM path planned by the cycle whose step is executing (orange, its executed step brighter)
+and its footholds (the landing of every planned step: discs), the measured contact forces at
+each foot's centre of pressure (/lgrhp/foot_wrenches/*, green arrows, 1 m per ``force_scale_n``
+newtons), and a caption per frame (cycle, status, compute / budget, simulated time).
+
+Outputs: an MP4 (H.264 through PyAV) and a PNG contact sheet of a few frames. Frames are taken
+at ``fps`` in simulated time; the state shown is the last recorded at or before the frame's time.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lgrhp_bags.reader import BagReader
+from lgrhp_ros import topics
+
+CAMERAS = ("follow", "side", "top")
+ROBOT_ALPHA = 0.7
+STATUS_NAMES = {0: "ONLINE", 1: "TIMEOUT", 2: "FAILED"}
+
+
+class RenderError(RuntimeError):
+    """The bag cannot be rendered (what is missing), or no OpenGL backend is available."""
+
+
+@dataclass
+class Recording:
+    """What a render needs from a bag, frames already picked (``fps`` in simulated time).
+
+    ``frames``: [(t_s, q (nq,) Pinocchio order, {foot: wrench (6,) in its sole frame})];
+    ``plans``: [(start_time_s, cycle, Plan)] by start time; ``reports``: {cycle: CycleReport}."""
+
+    terrain: object
+    frames: list = field(default_factory=list)
+    plans: list = field(default_factory=list)
+    reports: dict = field(default_factory=dict)
+
+    def plan_at(self, t_s: float):
+        """(cycle, Plan) whose executed step started last at or before ``t_s`` (None before the first)."""
+        current = None
+        for start_s, cycle, plan in self.plans:
+            if start_s <= t_s + 1e-9:
+                current = (cycle, plan)
+        return current
+
+
+def read_recording(bag: str | Path, fps: float) -> Recording:
+    """Read a bag in one pass (its messages streamed); raises RenderError naming what is missing."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import deserialize_message
+
+    from lgrhp_msgs.msg import CentroidalPlan, CycleReport, RobotState, Terrain
+    from lgrhp_ros.conversions import PlanMessageError, plan_from_msg, report_from_msg, stamp_to_s, terrain_from_msg
+
+    reader = BagReader(Path(bag))
+    wrench_topics = {t: foot for foot, t in topics.FOOT_WRENCHES.items()}
+    wanted = [topics.TERRAIN, topics.ROBOT_STATE, topics.PLAN, topics.CYCLE_REPORT, *wrench_topics]
+    terrain, frames, plans, reports = None, [], [], {}
+    wrench = {foot: np.zeros(6) for foot in topics.FOOT_WRENCHES}
+    period_s = 1.0 / fps
+    next_frame_s = None
+    for m in reader.messages(topics=wanted, log_time_order=True):
+        if m.topic == topics.TERRAIN and terrain is None:
+            terrain = terrain_from_msg(deserialize_message(m.data, Terrain))
+        elif m.topic == topics.ROBOT_STATE:
+            msg = deserialize_message(m.data, RobotState)
+            t_s = stamp_to_s(msg.header.stamp)
+            if next_frame_s is None:
+                next_frame_s = t_s
+            if t_s + 1e-9 >= next_frame_s:
+                q = np.concatenate([np.asarray(msg.base_pose, dtype=float), np.asarray(msg.joint_position, dtype=float)])
+                if q.shape[0] > 7 and np.all(np.isfinite(q)):
+                    frames.append((t_s, q, {f: w.copy() for f, w in wrench.items()}))
+                next_frame_s += period_s * max(1, int((t_s - next_frame_s) / period_s) + 1)
+        elif m.topic == topics.PLAN:
+            msg = deserialize_message(m.data, CentroidalPlan)
+            try:
+                plans.append((stamp_to_s(msg.start_time), int(msg.cycle), plan_from_msg(msg)))
+            except PlanMessageError:
+                continue  # drawn without that cycle's plan: the caption still says what happened
+        elif m.topic == topics.CYCLE_REPORT:
+            report = report_from_msg(deserialize_message(m.data, CycleReport))
+            reports[report.cycle] = report
+        elif m.topic in wrench_topics:
+            w = deserialize_message(m.data, WrenchStamped).wrench
+            wrench[wrench_topics[m.topic]] = np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+    missing = [what for what, ok in (("the terrain (/lgrhp/terrain)", terrain is not None),
+                                     ("robot states (/lgrhp/robot_state; a --no-sim run has none)", bool(frames)))
+               if not ok]
+    if missing:
+        raise RenderError(f"{reader.path}: cannot render without {' and '.join(missing)}")
+    plans.sort(key=lambda p: p[0])
+    return Recording(terrain, frames, plans, reports)
+
+
+def _renderer(model, width: int, height: int):
+    """MuJoCo's offscreen renderer, or a RenderError saying which backend to install."""
+    import mujoco
+
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # noqa: BLE001 - the GL errors differ by backend
+        backend = os.environ.get("MUJOCO_GL", "")
+        raise RenderError(
+            f"no OpenGL context for offscreen rendering (MUJOCO_GL={backend or 'unset'}): {exc}. "
+            "Install an EGL driver (Debian/Ubuntu: libegl1, with libgl1-mesa-dri for software rendering) and run with "
+            "MUJOCO_GL=egl, or OSMesa (libosmesa6) with MUJOCO_GL=osmesa") from None
+
+
+class SceneDrawer:
+    """Poses Talos from a recorded q and renders one frame with the plan and forces drawn in."""
+
+    def __init__(self, recording: Recording, width: int, height: int, camera: str, force_scale_n: float = 1000.0):
+        import mujoco
+
+        from lgrhp_sim.simulator import TalosSim
+
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r} (expected one of {', '.join(CAMERAS)})")
+        self.mj = mujoco
+        self.rec = recording
+        self.sim = TalosSim(recording.terrain)
+        self.model = self.sim.model
+        self.model.vis.global_.offwidth = max(int(self.model.vis.global_.offwidth), width)
+        self.model.vis.global_.offheight = max(int(self.model.vis.global_.offheight), height)
+        m = self.model
+        # see-through robot (the planned CoM path runs inside its torso), brighter light
+        robot = m.geom_bodyid > 0
+        m.geom_rgba[robot, 3] = ROBOT_ALPHA
+        used = np.unique(m.geom_matid[robot & (m.geom_matid >= 0)])
+        m.mat_rgba[used, 3] = ROBOT_ALPHA
+        m.vis.headlight.ambient[:] = 0.35
+        m.vis.headlight.diffuse[:] = 0.65
+        self.renderer = _renderer(self.model, width, height)
+        self._sky = _sky(height, width)
+        self.camera = mujoco.MjvCamera()
+        mujoco.mjv_defaultFreeCamera(self.model, self.camera)
+        self.camera_name = camera
+        self.force_scale_n = force_scale_n
+        xs = np.array([q[0] for _, q, _ in recording.frames])
+        self._mid_x = float(0.5 * (xs.min() + xs.max()))
+        self._span_x = float(xs.max() - xs.min())
+        self._mean_z = float(np.mean([q[2] for _, q, _ in recording.frames]))
+
+    def _place_camera(self, base_w: np.ndarray) -> None:
+        cam = self.camera
+        if self.camera_name == "follow":
+            cam.lookat[:] = [base_w[0], base_w[1], base_w[2] - 0.3]
+            cam.distance, cam.azimuth, cam.elevation = 3.4, 60.0, -18.0  # behind, to the robot's right
+        elif self.camera_name == "side":  # fixed: the whole walk crosses the image from left to right
+            cam.lookat[:] = [self._mid_x, base_w[1], self._mean_z - 0.3]
+            cam.distance, cam.azimuth, cam.elevation = max(3.0, 1.4 * self._span_x + 2.0), 90.0, -8.0
+        else:
+            cam.lookat[:] = [base_w[0], base_w[1], base_w[2] - 0.8]
+            cam.distance, cam.azimuth, cam.elevation = 3.0, 90.0, -89.0
+
+    def _add(self, geom_type, size, pos, rgba, mat=None) -> object | None:
+        scn = self.renderer.scene
+        if scn.ngeom >= scn.maxgeom:
+            return None
+        g = scn.geoms[scn.ngeom]
+        self.mj.mjv_initGeom(g, geom_type, np.asarray(size, dtype=float), np.asarray(pos, dtype=float),
+                             np.eye(3).flatten() if mat is None else np.asarray(mat, dtype=float).flatten(),
+                             np.asarray(rgba, dtype=np.float32))
+        scn.ngeom += 1
+        return g
+
+    def _connector(self, geom_type, width: float, a, b, rgba) -> None:
+        g = self._add(geom_type, [0, 0, 0], [0, 0, 0], rgba)
+        if g is not None:
+            self.mj.mjv_connector(g, geom_type, width, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+
+    def _draw_plan(self, t_s: float) -> None:
+        gt = self.mj.mjtGeom
+        current = self.rec.plan_at(t_s)
+        if current is None:
+            return
+        _, plan = current
+        com = plan.com_pos_w
+        executed_end = plan.executed_end_knot
+        for k in range(len(com) - 1):
+            rgba = [1.0, 0.55, 0.0, 1.0] if k < executed_end else [1.0, 0.75, 0.4, 0.6]
+            self._connector(gt.mjGEOM_CAPSULE, 0.012, com[k], com[k + 1], rgba)
+        for i, (p, foot) in enumerate(zip(plan.foot_pos_w[2:], plan.foot_ids[2:])):
+            surface = self.rec.terrain.surfaces[int(plan.foot_surface_ids[2 + i])]
+            rgba = [0.1, 0.4, 1.0, 0.8] if int(foot) == 0 else [0.9, 0.2, 0.3, 0.8]
+            self._add(gt.mjGEOM_CYLINDER, [0.07, 0.004, 0], p + 0.006 * surface.normal_w, rgba, _frame_of(surface.normal_w))
+
+    def _draw_forces(self, wrenches: dict) -> None:
+        gt = self.mj.mjtGeom
+        for foot, (pos, rot) in self.sim.sole_placements().items():
+            w = wrenches.get(foot)
+            if w is None or w[2] < 20.0:  # a swinging foot (or a graze): no arrow
+                continue
+            cop_sole = np.array([-w[4] / w[2], w[3] / w[2], 0.0])  # centre of pressure in the sole frame
+            start = pos + rot @ cop_sole
+            end = start + rot @ w[:3] / self.force_scale_n
+            self._connector(gt.mjGEOM_ARROW, 0.015, start, end, [0.1, 0.8, 0.2, 1.0])
+
+    def caption(self, t_s: float) -> str:
+        current = self.rec.plan_at(t_s)
+        if current is None:
+            return f"t = {t_s:5.2f} s   standing, planning cycle 0"
+        cycle = current[0]
+        report = self.rec.reports.get(cycle)
+        if report is None:
+            return f"t = {t_s:5.2f} s   cycle {cycle}"
+        budget = report.time_budget_s
+        share = f" ({100 * report.total_time_s / budget:.1f}%)" if budget > 0 else ""
+        return (f"t = {t_s:5.2f} s   cycle {cycle}   {STATUS_NAMES.get(report.status, report.status)}   "
+                f"compute {report.total_time_s:.3f} s / budget {budget:.2f} s{share}")
+
+    def frame(self, t_s: float, q: np.ndarray, wrenches: dict, overlays: bool = True) -> np.ndarray:
+        """One RGB frame (height, width, 3) uint8."""
+        self.sim.reset(q)
+        self._place_camera(q[:3])
+        self.renderer.update_scene(self.sim.data, camera=self.camera)
+        if overlays:
+            self._draw_plan(t_s)
+            self._draw_forces(wrenches)
+        image = self.renderer.render().copy()
+        background = np.all(image == 0, axis=2)  # nothing drawn there (lit surfaces are never pure black)
+        image[background] = self._sky[background]
+        return _with_caption(image, self.caption(t_s)) if overlays else image
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def _sky(height: int, width: int) -> np.ndarray:
+    """A light vertical gradient (height, width, 3) uint8 for the empty background."""
+    top, bottom = np.array([170, 195, 225]), np.array([235, 240, 245])
+    w = np.linspace(0.0, 1.0, height)[:, None]
+    rows = (top * (1 - w) + bottom * w).astype(np.uint8)
+    return np.repeat(rows[:, None, :], width, axis=1)
+
+
+def _frame_of(normal: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose z axis is ``normal`` (a disc lying on its surface)."""
+    z = normal / np.linalg.norm(normal)
+    x = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _with_caption(image: np.ndarray, text: str) -> np.ndarray:
+    from PIL import Image, ImageDraw, ImageFont
+
+    img = Image.fromarray(image)
+    draw = ImageDraw.Draw(img)
+    size = max(12, image.shape[0] // 28)
+    font = ImageFont.load_default(size=size)
+    draw.rectangle([0, 0, image.shape[1], int(size * 1.6)], fill=(0, 0, 0))
+    draw.text((8, int(size * 0.25)), text, fill=(255, 255, 255), font=font)
+    return np.asarray(img)
+
+
+def write_mp4(frames, path: Path, fps: float) -> int:
+    """Encode RGB frames (an iterable of (H, W, 3) uint8) as H.264; returns the frame count."""
+    import av
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    count = 0
+    with av.open(str(path), mode="w") as container:
+        stream = None
+        for image in frames:
+            if stream is None:
+                stream = container.add_stream("libx264", rate=int(round(fps)))
+                stream.height, stream.width = (image.shape[0] // 2) * 2, (image.shape[1] // 2) * 2
+                stream.pix_fmt = "yuv420p"
+                stream.options = {"crf": "23", "preset": "veryfast"}
+            frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image[: stream.height, : stream.width]), format="rgb24")
+            for packet in stream.encode(frame):
+                container.mux(packet)
+            count += 1
+        if stream is not None:
+            for packet in stream.encode():
+                container.mux(packet)
+    return count
+
+
+def contact_sheet(images: list[np.ndarray], path: Path, columns: int = 3) -> None:
+    from PIL import Image
+
+    h, w = images[0].shape[:2]
+    rows = (len(images) + columns - 1) // columns
+    sheet = Image.new("RGB", (columns * w, rows * h), (255, 255, 255))
+    for i, image in enumerate(images):
+        sheet.paste(Image.fromarray(image), ((i % columns) * w, (i // columns) * h))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sheet.save(path)
+
+
+def render(bag: str | Path, out: Path, fps: float = 30.0, camera: str = "follow", width: int = 960, height: int = 540,
+           sheet: Path | None = None, sheet_frames: int = 6, progress: bool = True) -> dict:
+    """Render a bag to ``out`` (MP4) and ``sheet`` (PNG, default: beside the MP4); returns
+    {"frames", "simulated_s", "wall_s", "mp4", "sheet"}."""
+    import time
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    if fps <= 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    recording = read_recording(bag, fps)
+    drawer = SceneDrawer(recording, width, height, camera)
+    sheet = sheet or out.with_suffix(".png")
+    picks = set(np.linspace(0, len(recording.frames) - 1, min(sheet_frames, len(recording.frames))).round().astype(int))
+    picked: list[np.ndarray] = []
+    wall_start = time.perf_counter()
+
+    def images():
+        from tqdm import tqdm
+
+        for i, (t_s, q, wrenches) in enumerate(tqdm(recording.frames, desc="frames", unit="frame", disable=not progress)):
+            image = drawer.frame(t_s, q, wrenches)
+            if i in picks:
+                picked.append(image)
+            yield image
+
+    try:
+        count = write_mp4(images(), out, fps)
+    finally:
+        drawer.close()
+    contact_sheet(picked, sheet)
+    simulated_s = recording.frames[-1][0] - recording.frames[0][0]
+    return {"frames": count, "simulated_s": simulated_s, "wall_s": time.perf_counter() - wall_start,
+            "mp4": out, "sheet": sheet}
