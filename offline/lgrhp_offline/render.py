@@ -101,26 +101,37 @@ def read_recording(bag: str | Path, fps: float) -> Recording:
     return Recording(terrain, frames, plans, reports)
 
 
+def _no_gl(exc: Exception) -> RenderError:
+    backend = os.environ.get("MUJOCO_GL", "")
+    return RenderError(
+        f"no OpenGL context for offscreen rendering (MUJOCO_GL={backend or 'unset'}): {type(exc).__name__}: {exc}. "
+        "Install an EGL driver (Debian/Ubuntu: libegl1, with libgl1-mesa-dri for software rendering) and run with "
+        "MUJOCO_GL=egl, or OSMesa (libosmesa6) with MUJOCO_GL=osmesa")
+
+
+def _mujoco():
+    """The mujoco module: with MUJOCO_GL set, importing it loads that GL backend, which fails
+    (AttributeError, ImportError, ...) when its library is missing."""
+    try:
+        import mujoco
+    except Exception as exc:  # noqa: BLE001 - the GL errors differ by backend
+        raise _no_gl(exc) from None
+    return mujoco
+
+
 def _renderer(model, width: int, height: int):
     """MuJoCo's offscreen renderer, or a RenderError saying which backend to install."""
-    import mujoco
-
     try:
-        return mujoco.Renderer(model, height=height, width=width)
+        return _mujoco().Renderer(model, height=height, width=width)
     except Exception as exc:  # noqa: BLE001 - the GL errors differ by backend
-        backend = os.environ.get("MUJOCO_GL", "")
-        raise RenderError(
-            f"no OpenGL context for offscreen rendering (MUJOCO_GL={backend or 'unset'}): {exc}. "
-            "Install an EGL driver (Debian/Ubuntu: libegl1, with libgl1-mesa-dri for software rendering) and run with "
-            "MUJOCO_GL=egl, or OSMesa (libosmesa6) with MUJOCO_GL=osmesa") from None
+        raise _no_gl(exc) from None
 
 
 class SceneDrawer:
     """Poses Talos from a recorded q and renders one frame with the plan and forces drawn in."""
 
     def __init__(self, recording: Recording, width: int, height: int, camera: str, force_scale_n: float = 1000.0):
-        import mujoco
-
+        mujoco = _mujoco()
         from lgrhp_sim.simulator import TalosSim
 
         if camera not in CAMERAS:
@@ -308,6 +319,7 @@ def render(bag: str | Path, out: Path, fps: float = 30.0, camera: str = "follow"
     os.environ.setdefault("MUJOCO_GL", "egl")
     if fps <= 0:
         raise ValueError(f"fps must be positive, got {fps}")
+    _mujoco()  # no GL backend: say so before reading the bag
     recording = read_recording(bag, fps)
     drawer = SceneDrawer(recording, width, height, camera)
     sheet = sheet or out.with_suffix(".png")

@@ -32,3 +32,17 @@ def test_a_frame_rate_that_is_not_positive_is_refused(tmp_path):
 
     with pytest.raises(ValueError, match="fps must be positive"):
         render(tmp_path / "missing", tmp_path / "out.mp4", fps=0, progress=False)
+
+
+def test_without_a_gl_backend_the_command_says_what_to_install(tmp_path):
+    import os
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, MUJOCO_GL="no-such-backend")
+    run = subprocess.run([str(repo / "lgrhp"), "bag", "render", str(tmp_path / "any"), "--out", str(tmp_path / "x.mp4")],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == 2, run.stdout + run.stderr
+    assert "no OpenGL context for offscreen rendering (MUJOCO_GL=no-such-backend)" in run.stderr
+    assert "MUJOCO_GL=egl" in run.stderr and "Traceback" not in run.stderr
