@@ -29,9 +29,10 @@ PACKAGE_DIRS = {"lgrhp_core": "lgrhp_core", "lgrhp_ros": "lgrhp_ros", "lgrhp_bag
 CORE, ROS, ALGORITHMS, NODES, OFFLINE, CLI = range(6)
 LAYER_NAMES = ["core", "ros", "algorithms", "nodes", "offline", "cli"]
 NODE_MODULES = {"lgrhp_planner.planner_node", "lgrhp_oracle.oracle_node", "lgrhp_controller.controller_node",
-                "lgrhp_sim.sim_node", "lgrhp_sim.terrain_node", "lgrhp_bags.recorder_node", "lgrhp_bags.player_node"}
+                "lgrhp_sim.sim_node", "lgrhp_sim.terrain_node", "lgrhp_sim.scene_node", "lgrhp_bags.recorder_node",
+                "lgrhp_bags.player_node"}
 ROS_LIBRARIES = {"rclpy", "lgrhp_msgs", "builtin_interfaces", "geometry_msgs", "nav_msgs", "rosgraph_msgs", "sensor_msgs",
-                 "std_msgs", "mcap", "mcap_ros2", "rosbags"}
+                 "std_msgs", "visualization_msgs", "mcap", "mcap_ros2", "rosbags"}
 CORE_LIBRARIES = {"numpy", "pinocchio", "yaml"}
 
 
@@ -81,6 +82,11 @@ def imports_of(module: str, path: Path, known: set[str]) -> set[str]:
 def graph() -> dict[str, set[str]]:
     modules = project_modules()
     return {m: imports_of(m, p, set(modules)) for m, p in modules.items()}
+
+
+def test_every_node_module_is_in_the_node_layer(graph):
+    unlisted = sorted(m for m in graph if m.rsplit(".", 1)[-1].endswith("_node") and m not in NODE_MODULES)
+    assert not unlisted, f"node modules missing from NODE_MODULES (they would count as algorithms): {unlisted}"
 
 
 def test_nothing_imports_upward(graph):

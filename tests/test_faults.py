@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from ros_helpers import REPO, venv_script, wait_for
 
-NODES = ("recorder", "terrain", "planner", "oracle", "sim", "controller")
+NODES = ("recorder", "terrain", "planner", "oracle", "sim", "controller", "scene")
 #: the launcher's line for each node it stopped (ros_ws/launch_graph.sh)
 STOPPED = re.compile(r"\[launch_graph\] stopped (\w+): exit status (\d+)")
 

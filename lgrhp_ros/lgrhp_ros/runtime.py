@@ -26,8 +26,10 @@ RECORDER_NODE = "recorder"
 #: the terrain node's name: it listens to the step starts for the end of an episode, so it is not
 #: the planner the controller waits for
 TERRAIN_NODE = "terrain"
+#: the scene node's name: it draws what the graph publishes and is waited for by no one
+SCENE_NODE = "scene"
 #: subscribers that are not the node a publisher waits for
-OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE})
+OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE, SCENE_NODE})
 
 
 def subscriber_names(node, topic: str) -> set[str]:

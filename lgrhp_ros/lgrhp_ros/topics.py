@@ -23,6 +23,7 @@ JOINT_STATES = "/lgrhp/joint_states"         # sim -> viewers (every 20 ms)
 BASE_STATE = "/lgrhp/base_state"             # sim -> viewers (every 20 ms)
 FOOT_WRENCHES = {LEFT: "/lgrhp/foot_wrenches/left", RIGHT: "/lgrhp/foot_wrenches/right"}
 REAL_TIME_FACTOR = "/lgrhp/sim/real_time_factor"
+MARKERS = "/lgrhp/markers"                     # scene -> Foxglove, the bag (visualization_msgs/MarkerArray)
 
 #: depth of the per-cycle topics (plans, reports, starts, objectives): a few cycles of backlog
 CYCLE_DEPTH = 10

@@ -3,10 +3,11 @@
 The recorded robot states (/lgrhp/robot_state, the simulator's every control period) pose the
 MuJoCo Talos model on the recorded terrain (/lgrhp/terrain), rendered offscreen with MuJoCo's
 ``Renderer`` (``MUJOCO_GL=egl`` by default: no display needed). Drawn over it, from the bag:
-the CoM path planned by the cycle whose step is executing (orange, its executed step brighter)
-and its footholds (the landing of every planned step: discs), the measured contact forces at
-each foot's centre of pressure (/lgrhp/foot_wrenches/*, green arrows, 1 m per ``force_scale_n``
-newtons), and a caption per frame (cycle, status, compute / budget, simulated time).
+the CoM path planned by the cycle whose step is executing (orange) and its footholds (the
+landing of every planned step: discs), the measured contact forces at each foot's centre of
+pressure (/lgrhp/foot_wrenches/*, green arrows, 1 m per ``force_scale_n`` newtons): the
+primitives of :mod:`lgrhp_sim.scene`, which the live view draws too; and a caption per frame
+(cycle, status, compute / budget, simulated time).
 
 Outputs: an MP4 (H.264 through PyAV) and a PNG contact sheet of a few frames. Frames are taken
 at ``fps`` in simulated time; the state shown is the last recorded at or before the frame's time.
@@ -189,32 +190,25 @@ class SceneDrawer:
         if g is not None:
             self.mj.mjv_connector(g, geom_type, width, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
-    def _draw_plan(self, t_s: float) -> None:
+    def _draw(self, p) -> None:
+        """One :class:`lgrhp_sim.scene.Primitive` (the scene the live view draws) as MuJoCo geoms."""
         gt = self.mj.mjtGeom
-        current = self.rec.plan_at(t_s)
-        if current is None:
-            return
-        _, plan = current
-        com = plan.com_pos_w
-        executed_end = plan.executed_end_knot
-        for k in range(len(com) - 1):
-            rgba = [1.0, 0.55, 0.0, 1.0] if k < executed_end else [1.0, 0.75, 0.4, 0.6]
-            self._connector(gt.mjGEOM_CAPSULE, 0.012, com[k], com[k + 1], rgba)
-        for i, (p, foot) in enumerate(zip(plan.foot_pos_w[2:], plan.foot_ids[2:])):
-            surface = self.rec.terrain.surfaces[int(plan.foot_surface_ids[2 + i])]
-            rgba = [0.1, 0.4, 1.0, 0.8] if int(foot) == 0 else [0.9, 0.2, 0.3, 0.8]
-            self._add(gt.mjGEOM_CYLINDER, [0.07, 0.004, 0], p + 0.006 * surface.normal_w, rgba, _frame_of(surface.normal_w))
+        if p.kind == "line_strip":
+            for a, b in zip(p.points[:-1], p.points[1:]):
+                self._connector(gt.mjGEOM_CAPSULE, 0.5 * float(p.size[0]), a, b, p.rgba)
+        elif p.kind == "cylinder":  # MuJoCo: radius, half height
+            self._add(gt.mjGEOM_CYLINDER, [0.5 * p.size[0], 0.5 * p.size[2], 0.0], p.position, p.rgba, p.rotation)
+        elif p.kind == "arrow":
+            self._connector(gt.mjGEOM_ARROW, float(p.size[1]) * 0.4, p.points[0], p.points[1], p.rgba)
 
-    def _draw_forces(self, wrenches: dict) -> None:
-        gt = self.mj.mjtGeom
-        for foot, (pos, rot) in self.sim.sole_placements().items():
-            w = wrenches.get(foot)
-            if w is None or w[2] < 20.0:  # a swinging foot (or a graze): no arrow
-                continue
-            cop_sole = np.array([-w[4] / w[2], w[3] / w[2], 0.0])  # centre of pressure in the sole frame
-            start = pos + rot @ cop_sole
-            end = start + rot @ w[:3] / self.force_scale_n
-            self._connector(gt.mjGEOM_ARROW, 0.015, start, end, [0.1, 0.8, 0.2, 1.0])
+    def _draw_overlays(self, t_s: float, wrenches: dict) -> None:
+        from lgrhp_sim import scene
+
+        current = self.rec.plan_at(t_s)
+        prims = scene.plan_primitives(current[1], self.rec.terrain) if current is not None else []
+        prims += scene.force_primitives(self.sim.sole_placements(), wrenches, self.force_scale_n)
+        for p in prims:
+            self._draw(p)
 
     def caption(self, t_s: float) -> str:
         current = self.rec.plan_at(t_s)
@@ -235,8 +229,7 @@ class SceneDrawer:
         self._place_camera(q[:3])
         self.renderer.update_scene(self.sim.data, camera=self.camera)
         if overlays:
-            self._draw_plan(t_s)
-            self._draw_forces(wrenches)
+            self._draw_overlays(t_s, wrenches)
         image = self.renderer.render().copy()
         background = np.all(image == 0, axis=2)  # nothing drawn there (lit surfaces are never pure black)
         image[background] = self._sky[background]
@@ -252,14 +245,6 @@ def _sky(height: int, width: int) -> np.ndarray:
     w = np.linspace(0.0, 1.0, height)[:, None]
     rows = (top * (1 - w) + bottom * w).astype(np.uint8)
     return np.repeat(rows[:, None, :], width, axis=1)
-
-
-def _frame_of(normal: np.ndarray) -> np.ndarray:
-    """A rotation (3, 3) whose z axis is ``normal`` (a disc lying on its surface)."""
-    z = normal / np.linalg.norm(normal)
-    x = np.array([1.0, 0.0, 0.0]) - z[0] * z
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def _with_caption(image: np.ndarray, text: str) -> np.ndarray:

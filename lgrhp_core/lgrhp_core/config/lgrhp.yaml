@@ -163,5 +163,8 @@ nodes:
     push_force_n: [0.0, 0.0, 0.0]      # a push on the base [N, world frame] ...
     push_start_s: -1.0                 # ... from this simulated time (< 0: none) ...
     push_duration_s: 0.1               # ... for this long
+  scene:
+    rate_hz: 10.0                      # scene updates per simulated second (markers, live view)
+    view_port: 0                       # > 0: serve the scene to Foxglove on ws://127.0.0.1:<port> (run --view)
   recorder: {output_dir: bags, bag_name: "", discovery_period_s: 0.5, flush_period_s: 1.0, chunk_size_bytes: 262144}
   bag_player: {bag: "", rate: 1.0, topics: [""], start_delay_s: 1.0}

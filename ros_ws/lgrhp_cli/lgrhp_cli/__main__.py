@@ -46,6 +46,8 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
                         "push_force_n": "[" + ",".join(f"{float(f)}" for f in args.push_force) + "]"})
         nodes["sim"] = f"lgrhp-sim {ros_args(sim)}"
         nodes["controller"] = f"lgrhp-controller {ros_args({'mode': args.sim_mode, 'expected_cycles': cycles})}"
+        view_port = args.view_port if getattr(args, "view", False) else 0
+        nodes["scene"] = f"lgrhp-scene {ros_args({**sim_time, 'view_port': view_port})}"
     return nodes, cycles
 
 
@@ -330,6 +332,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--cycles", type=int, default=10, help="steps to plan and walk (0 = every step of the terrain)")
     run.add_argument("--sim-mode", default="synchronized", choices=["synchronized", "realtime"], help="simulator mode")
     run.add_argument("--no-sim", action="store_true", help="plan only (no simulator or controller)")
+    run.add_argument("--view", action="store_true",
+                     help="serve the 3D scene live to Foxglove (ws://127.0.0.1:PORT, see --view-port)")
+    run.add_argument("--view-port", type=int, default=8765, help="the live view's WebSocket port")
     run.add_argument("--duration", type=float, default=None,
                      help="[s] stop the graph after this long (default: when the walk is done)")
     run.add_argument("--push-at", type=float, default=None, help="[s] push the robot's base at this simulated time")
