@@ -33,7 +33,7 @@ NODE_MODULES = {"lgrhp_planner.planner_node", "lgrhp_oracle.oracle_node", "lgrhp
                 "lgrhp_bags.player_node"}
 ROS_LIBRARIES = {"rclpy", "lgrhp_msgs", "builtin_interfaces", "geometry_msgs", "nav_msgs", "rosgraph_msgs", "sensor_msgs",
                  "std_msgs", "visualization_msgs", "mcap", "mcap_ros2", "rosbags"}
-CORE_LIBRARIES = {"numpy", "pinocchio", "yaml"}
+CORE_LIBRARIES = {"numpy", "pinocchio", "yaml", "ament_index_python"}  # the last: where installed data lies
 
 
 def layer(module: str) -> int:

@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from lgrhp_core.share import data_path
 from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OUTPUT_SIZE
 
 #: the committed oracles, one per terrain family (the oracle node's data)
-CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "data" / "checkpoints"
+CHECKPOINT_DIR = data_path("lgrhp_oracle", "checkpoints", Path(__file__).resolve().parents[1] / "data" / "checkpoints")
 
 HIDDEN_LAYERS = 4
 HIDDEN_UNITS = 256

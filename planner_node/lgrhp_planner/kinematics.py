@@ -26,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-DATA_FILE = Path(__file__).with_name("data") / "com_polytopes.json"
+from lgrhp_core.share import data_path
+
+DATA_FILE = data_path("lgrhp_planner", "data/com_polytopes.json", Path(__file__).with_name("data") / "com_polytopes.json")
 #: the stored polytopes by name (``planner.com_polytope`` in the configuration)
 POLYTOPE_FILES = {"inner": DATA_FILE, "grown": DATA_FILE.with_name("com_polytopes_grown.json")}
 

@@ -10,6 +10,7 @@ import functools
 import json
 import os
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -25,10 +26,17 @@ def _merge(base: dict, patch: dict) -> None:
             base[key] = value
 
 
+def config_file() -> Path:
+    """The configuration file: share/lgrhp_core/config/ of a colcon install, else the package's own."""
+    from lgrhp_core.share import data_path
+
+    return data_path("lgrhp_core", "config/lgrhp.yaml", Path(str(resources.files(__package__).joinpath("lgrhp.yaml"))))
+
+
 @functools.lru_cache(maxsize=1)
 def load_config() -> dict[str, Any]:
     """Return the parsed project configuration (a fresh dict per process, do not mutate)."""
-    text = resources.files(__package__).joinpath("lgrhp.yaml").read_text()
+    text = config_file().read_text()
     cfg = yaml.safe_load(text)
     patch = os.environ.get(PATCH_ENV)
     if patch:

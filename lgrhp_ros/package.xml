@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>lgrhp_ros</name>
+  <version>0.1.0</version>
+  <description>The LG-RHP ROS layer: topic names and QoS, message conversions, the node runtime and executor, the environment of a run.</description>
+  <maintainer email="lgrhp@example.org">LG-RHP developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <depend>lgrhp_core</depend>
+  <depend>lgrhp_msgs</depend>
+  <depend>rclpy</depend>
+  <depend>builtin_interfaces</depend>
+  <depend>geometry_msgs</depend>
+  <depend>rcl_interfaces</depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
