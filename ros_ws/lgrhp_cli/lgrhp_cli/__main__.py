@@ -241,7 +241,11 @@ BENCHMARKS = {
     "closed-loop": "the receding-horizon loop through real graph runs on held-out terrains (both modes, both methods)",
     "soak": "one graph, many episodes: memory and open descriptors of every node (--sim: with the simulator)",
     "sim": "the simulator's speed: a MuJoCo step, and the node against a trivial controller",
+    "bags": "bag info and bag play on bags of 100 MB and 1 GB: time from the summary and by scanning, player memory",
 }
+#: the module behind each benchmark (its main(argv))
+BENCHMARK_MODULES = {"planner": "bench_planner", "closed-loop": "bench_closed_loop", "soak": "bench_soak",
+                     "sim": "bench_sim", "bags": "bench_bags"}
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -251,23 +255,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"  {name:<12} {what}")
         print("\nEach writes its table under benchmarks/ and its section of docs/results.md.")
         return 0 if {"-h", "--help"} & set(args.bench_args) else 2
-    if args.what == "planner":
-        from lgrhp_offline.bench_planner import main as bench_main
+    if args.what not in BENCHMARK_MODULES:
+        print(f"./lgrhp bench: unknown benchmark {args.what!r} (one of {', '.join(BENCHMARKS)})", file=sys.stderr)
+        return 2
+    import importlib
 
-        return bench_main(args.bench_args)
-    if args.what == "closed-loop":
-        from lgrhp_offline.bench_closed_loop import main as closed_loop_main
-
-        return closed_loop_main(args.bench_args)
-    if args.what == "soak":
-        from lgrhp_offline.bench_soak import main as soak_main
-
-        return soak_main(args.bench_args)
-    if args.what == "sim":
-        from lgrhp_offline.bench_sim import main as sim_main
-
-        return sim_main(args.bench_args)
-    return 2
+    return importlib.import_module(f"lgrhp_offline.{BENCHMARK_MODULES[args.what]}").main(args.bench_args)
 
 
 def cmd_datagen(args: argparse.Namespace) -> int:
