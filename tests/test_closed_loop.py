@@ -127,6 +127,16 @@ def check_the_video_shows_talos_walking(bag, out_dir):
     first, last = np.nanmean(columns[:5]), np.nanmean(columns[-5:])
     assert last - first > 15, (first, last)  # the side camera looks along +y: +x is to the right
     assert Image.open(sheet).size == (3 * 320, 2 * 180)
+    # a copy cut short (a recorder killed mid-run): what its complete chunks hold, and it says so
+    cut = out_dir / "cut" / "cut_0.mcap"
+    cut.parent.mkdir()
+    data = next(bag.glob("*.mcap")).read_bytes()
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    run = subprocess.run([str(REPO / "lgrhp"), "bag", "render", str(cut), "--out", str(out_dir / "cut.mp4"), "--fps", "5",
+                          "--width", "160", "--height", "90"], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0 and "TRUNCATED" in run.stdout, run.stdout + run.stderr
+    cut_frames = int(re.search(r"\((\d+) frames", run.stdout).group(1))
+    assert 0 < cut_frames < len(frames) / 2 + 2
 def _communicate(proc, timeout_s=600) -> str:
     try:
         out, _ = proc.communicate(timeout=timeout_s)

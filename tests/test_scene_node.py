@@ -98,3 +98,22 @@ def test_the_scene_is_published_as_markers_and_served_to_a_foxglove_client(proce
     assert scene.poll() is None
     assert processes.stop(scene) == 0
     assert "Traceback" not in scene.log_path.read_text()
+
+
+def test_a_view_port_in_use_is_refused_by_the_node_and_by_run(processes, tmp_path):
+    from ros_helpers import REPO
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        scene = processes.start("scene", [venv_script("lgrhp-scene"), "--ros-args", "-p", f"view_port:={port}"])
+        assert scene.wait(timeout=60) == 2
+        assert f"cannot serve on 127.0.0.1:{port}" in scene.log_path.read_text()
+        import subprocess
+
+        run = subprocess.run([str(REPO / "lgrhp"), "run", "--family", "flat", "--cycles", "1", "--view", "--view-port",
+                              str(port), "--output-dir", str(tmp_path / "bags"), "--name", "v"],
+                             capture_output=True, text=True, timeout=120)
+        assert run.returncode == 2 and f"port {port} is in use" in run.stderr, run.stdout + run.stderr
+        assert not (tmp_path / "bags" / "v").exists()  # nothing started, nothing written

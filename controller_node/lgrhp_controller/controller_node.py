@@ -58,7 +58,7 @@ from lgrhp_msgs.msg import StepStart as StepStartMsg
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
-from lgrhp_ros.runtime import OBSERVER_NODES, declare_parameters, run_node, subscriber_names
+from lgrhp_ros.runtime import OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names
 
 
 class Controller(Node):
@@ -179,11 +179,15 @@ class Controller(Node):
                 return
 
     def _planner_ready(self) -> bool:
-        """Walking starts when the terrain is there and a planner listens for the step starts."""
+        """Walking starts when the terrain is there and a planner listens for the step starts (and,
+        when the graph has a recorder, the recorder too: the first, standing step start would be
+        lost to it otherwise, as it subscribes only once it has discovered the topic)."""
         if self.ready:
             return True
-        listens = bool(subscriber_names(self, topics.STEP_START) - OBSERVER_NODES)
-        if self.schedule is not None and listens:
+        subscribers = subscriber_names(self, topics.STEP_START)
+        listens = bool(subscribers - OBSERVER_NODES)
+        recorded = RECORDER_NODE in subscribers or RECORDER_NODE not in self.get_node_names()
+        if self.schedule is not None and listens and recorded:
             self.ready = True
         elif time.monotonic() - self.started_wall > self.wait_for_planner_s:
             self.get_logger().error(f"no terrain or no planner on {topics.STEP_START} after {self.wait_for_planner_s:.0f} s")

@@ -43,6 +43,7 @@ class Recording:
     frames: list = field(default_factory=list)
     plans: list = field(default_factory=list)
     reports: dict = field(default_factory=dict)
+    truncation_error: str = ""  # non-empty: the bag was cut short and only its complete chunks were read
 
     def plan_at(self, t_s: float):
         """(cycle, Plan) whose executed step started last at or before ``t_s`` (None before the first)."""
@@ -99,7 +100,7 @@ def read_recording(bag: str | Path, fps: float) -> Recording:
     if missing:
         raise RenderError(f"{reader.path}: cannot render without {' and '.join(missing)}")
     plans.sort(key=lambda p: p[0])
-    return Recording(terrain, frames, plans, reports)
+    return Recording(terrain, frames, plans, reports, reader.truncation_error if reader.truncated else "")
 
 
 def _no_gl(exc: Exception) -> RenderError:
@@ -265,7 +266,7 @@ def write_mp4(frames, path: Path, fps: float) -> int:
 
     path.parent.mkdir(parents=True, exist_ok=True)
     count = 0
-    with av.open(str(path), mode="w") as container:
+    with av.open(str(path), mode="w", format="mp4") as container:
         stream = None
         for image in frames:
             if stream is None:
@@ -321,11 +322,16 @@ def render(bag: str | Path, out: Path, fps: float = 30.0, camera: str = "follow"
                 picked.append(image)
             yield image
 
+    partial = out.with_name(out.name + ".part")  # renamed when complete: a failed render leaves nothing
     try:
-        count = write_mp4(images(), out, fps)
+        count = write_mp4(images(), partial, fps)
+        contact_sheet(picked, sheet)
+        partial.replace(out)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
     finally:
         drawer.close()
-    contact_sheet(picked, sheet)
     simulated_s = recording.frames[-1][0] - recording.frames[0][0]
     return {"frames": count, "simulated_s": simulated_s, "wall_s": time.perf_counter() - wall_start,
-            "mp4": out, "sheet": sheet}
+            "mp4": out, "sheet": sheet, "truncated": recording.truncation_error}

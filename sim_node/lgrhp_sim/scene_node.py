@@ -161,7 +161,12 @@ class SceneNode(Node):
             import foxglove
             from foxglove.channels import SceneUpdateChannel
 
-            self.server = foxglove.start_server(name="lgrhp", host="127.0.0.1", port=int(p["view_port"]))
+            try:
+                self.server = foxglove.start_server(name="lgrhp", host="127.0.0.1", port=int(p["view_port"]))
+            except Exception as exc:  # noqa: BLE001 - foxglove raises its own error types
+                self.get_logger().error(f"live view: cannot serve on 127.0.0.1:{p['view_port']} ({exc}): the port is "
+                                        "in use or not allowed; choose another view_port")
+                raise SystemExit(2) from None
             self.channel = SceneUpdateChannel(SCENE_CHANNEL)
             self.get_logger().info(f"live view: Foxglove WebSocket server on ws://127.0.0.1:{self.server.port} "
                                    f"(channel {SCENE_CHANNEL})")

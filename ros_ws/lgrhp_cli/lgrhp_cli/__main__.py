@@ -115,6 +115,18 @@ class Progress:
                 print(f"  robot: FALLBACK at t = {float(m.group(1)):.2f} s{m.group(4)}", flush=True)
 
 
+def port_is_free(port: int) -> bool:
+    """Whether a TCP port on 127.0.0.1 can be listened on."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from lgrhp_bags.reader import BagError, bag_info
     from lgrhp_core.terrain import TerrainError
@@ -126,6 +138,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     run_dir = Path(args.run_dir) if args.run_dir else root / "build" / "runs" / name
     if (bag_dir / name).exists() and any((bag_dir / name).iterdir()):
         print(f"lgrhp run: the bag {bag_dir / name} exists already (choose another --name, or remove it)", file=sys.stderr)
+        return 2
+    if args.view and not args.no_sim and not port_is_free(args.view_port):
+        print(f"lgrhp run: the live view's port {args.view_port} is in use (another run with --view, or a Foxglove "
+              "bridge?): choose another with --view-port", file=sys.stderr)
         return 2
     if args.method == LGRHP:
         from lgrhp_oracle.model import checkpoint_for_terrain
@@ -217,6 +233,8 @@ def _bag_render(args: argparse.Namespace) -> int:
     except RenderError as exc:
         print(f"lgrhp bag render: {exc}", file=sys.stderr)
         return 2
+    if r["truncated"]:
+        print(f"TRUNCATED: {bag} was cut short ({r['truncated']}); rendered what its complete chunks hold")
     print(f"wrote {r['mp4']} ({r['frames']} frames, {r['simulated_s']:.1f} s simulated, rendered in {r['wall_s']:.1f} s: "
           f"{r['wall_s'] / max(r['simulated_s'], 1e-9):.2f} s per simulated second) and the contact sheet {r['sheet']}")
     return 0
