@@ -28,6 +28,16 @@ from lgrhp_offline.results import publish
 METHODS = ["baseline_ph1", "baseline_ph2", "baseline_ph3", "lgrhp_perfect"]
 
 
+def patch_prefix() -> str:
+    """The configuration patch this run was made with, as the command's prefix (or nothing)."""
+    import os
+
+    from lgrhp_core.config import PATCH_ENV
+
+    patch = os.environ.get(PATCH_ENV)
+    return f"{PATCH_ENV}='{patch}' " if patch else ""
+
+
 def _terrain_list(cs1: int, cs2: int, seed0: int, cs2_family: str = "CS2-any"):
     return [("CS1", seed0 + i) for i in range(cs1)] + [(cs2_family, seed0 + i) for i in range(cs2)]
 
@@ -174,8 +184,8 @@ def bench_solvers(cycles: int, cap_s: float) -> list[dict]:
 
 def method_table(rows: list[dict]) -> str:
     lines = ["| family | method | cycles | ONLINE | TIMEOUT | FAILED | median solve [s] | p90 [s] | max [s] | "
-             "median solve / budget | p90 / budget | max / budget |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "median solve / budget | p90 / budget | p99 / budget | max / budget | median iterations |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for family in sorted({r["family"] for r in rows}):
         for method in METHODS:
             sel = [r for r in rows if r["family"] == family and r["method"] == method]
@@ -186,7 +196,8 @@ def method_table(rows: list[dict]) -> str:
             count = {s: sum(r["status"] == s for r in sel) for s in ("ONLINE", "TIMEOUT", "FAILED")}
             lines.append(f"| {family} | {method} | {len(sel)} | {count['ONLINE']} | {count['TIMEOUT']} | {count['FAILED']} | "
                          f"{np.median(t):.3f} | {np.percentile(t, 90):.3f} | {t.max():.3f} | {100 * np.median(ratio):.1f}% | "
-                         f"{100 * np.percentile(ratio, 90):.1f}% | {100 * ratio.max():.1f}% |")
+                         f"{100 * np.percentile(ratio, 90):.1f}% | {100 * np.percentile(ratio, 99):.1f}% | "
+                         f"{100 * ratio.max():.1f}% | {np.median([r['iterations'] for r in sel]):.0f} |")
     return "\n".join(lines)
 
 
@@ -279,13 +290,15 @@ def main(argv: list[str] | None = None) -> int:
             print("comparing solvers on the LG-RHP TO ...", flush=True)
             solver_rows = bench_solvers(args.solver_cycles, args.solver_cap)
             solver_file.write_text(json.dumps(solver_rows, indent=1))
+    args_suffix = "".join(f" {a}" for a in (argv or []))
     sizes_line = ""
     if raw.exists():
         last = json.loads(raw.read_text().splitlines()[-1])
         sizes_line = "TO sizes (variables, constraints): " + ", ".join(f"{k} {v[0]}/{v[1]}" for k, v in last["sizes"].items())
     text = "\n\n".join(filter(None, [
         "# Planner benchmark",
-        f"Regenerate: `./lgrhp bench planner` (resumes; `--fresh` to redo). {time.strftime('%Y-%m-%d')}, this machine (2 cores).",
+        f"Regenerate: `{patch_prefix()}./lgrhp bench planner{args_suffix}` (resumes; `--fresh` to redo). "
+        f"{time.strftime('%Y-%m-%d')}, this machine (2 cores).",
         sizes_line, "## Methods side by side (cycle-wise, from the 3-step baseline's ground-truth states)", method_table(rows),
         "## Solvers on the LG-RHP TO (perfect objective, CS1 seed 0)" if solver_rows else "",
         solver_table(solver_rows) if solver_rows else ""]))

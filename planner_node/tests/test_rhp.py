@@ -87,3 +87,28 @@ def test_missing_linear_solver_is_failed_not_success():
     report, result = loop.run_cycle(TERRAIN, initial_start(TERRAIN), None)
     assert report.status == FAILED and not result.converged
     assert "Invalid_Option" in report.solver_status and result.plan is None
+
+
+def test_a_primal_dual_warm_start_gives_the_same_plans(baseline1_to, monkeypatch):
+    """planner.ipopt.dual_warm_start: the warm-started cycles (the solution of two cycles before)
+    reuse its multipliers too. The TO is not convex, so Ipopt may stop at a neighbouring local
+    optimum: every plan is valid and its cost within 0.5% of the primal warm start's."""
+    import json
+
+    import lgrhp_core.config as config
+    from lgrhp_planner.to.formulation import baseline
+
+    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"ipopt": {"dual_warm_start": True}}}))
+    config.load_config.cache_clear()
+    try:
+        warm_to = baseline(1).build()
+    finally:
+        monkeypatch.delenv(config.PATCH_ENV)
+        config.load_config.cache_clear()
+    assert warm_to.warm_solver is not None and baseline1_to.warm_solver is None
+    primal = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to).run_episode(TERRAIN, max_cycles=5)
+    dual = RhpLoop(warm_to.form, online=False, compiled=warm_to).run_episode(TERRAIN, max_cycles=5)
+    assert [r.status for r in dual.reports] == [ONLINE] * 5, dual.stop_reason
+    for a, b in zip(primal.plans, dual.plans):
+        assert abs(b.cost - a.cost) <= 5e-3 * abs(a.cost)  # (footholds may differ by several cm: a flat optimum)
+        assert violations(check_plan(b, TERRAIN)) == {}

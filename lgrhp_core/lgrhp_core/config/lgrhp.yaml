@@ -62,6 +62,11 @@ planner:
     # (3-8 s) Ipopt needs to prove it infeasible
     lgrhp_max_iter: 200
     wall_time_cap_s: 30.0              # a hard stop (> 10x any budget): a cycle not converged by then is FAILED
+    # a warm-started cycle (the solution of two cycles before) also reuses its multipliers, with
+    # Ipopt's warm_start_init_point; measured by ./lgrhp bench planner (benchmarks/)
+    dual_warm_start: false
+    warm_start_push: 1.0e-6            # how far inside the bounds the warm start is pushed
+    warm_start_mu_init: 1.0e-4         # the barrier parameter a warm start begins with
 
 sim:
   # MuJoCo Talos (sim_node/lgrhp_sim). 1 ms steps; implicitfast integrates joint damping and the

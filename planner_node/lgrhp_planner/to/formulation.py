@@ -156,10 +156,15 @@ class CompiledTO:
         self._x_sym, self._p_sym, self._g_sym, self._f_sym = xv, pv, gv, fv
         self.forces_keys = list(forces)
         self.solver = self._make_solver(xv, pv, gv, fv)
+        # planner.ipopt.dual_warm_start: a warm-started cycle also reuses the multipliers
+        self.warm_solver = (self._make_solver(xv, pv, gv, fv, warm=True)
+                            if bool(self.cfg["ipopt"].get("dual_warm_start", False)) else None)
 
-    def _make_solver(self, xv, pv, gv, fv):
-        self.deadline = DeadlineCallback(xv.numel(), gv.numel())
-        return solver_options.make_solver(self.form, {"x": xv, "p": pv, "g": gv, "f": fv}, self.cfg["ipopt"], self.deadline)
+    def _make_solver(self, xv, pv, gv, fv, warm: bool = False):
+        if getattr(self, "deadline", None) is None:  # one deadline for both solvers
+            self.deadline = DeadlineCallback(xv.numel(), gv.numel())
+        return solver_options.make_solver(self.form, {"x": xv, "p": pv, "g": gv, "f": fv}, self.cfg["ipopt"], self.deadline,
+                                          warm=warm)
 
     @property
     def num_variables(self) -> int:
@@ -189,19 +194,20 @@ class CompiledTO:
         lbx, ubx = self.lbx.copy(), self.ubx.copy()
         sl = self.builder.variables["T"].slice
         lbx[sl], ubx[sl] = bounds[:, 0], bounds[:, 1]
-        if warm_start is not None and warm_start.raw is not None and warm_start.converged:
-            x_init = guess.shifted_guess(self, warm_start, problem)
-        else:
-            x_init = self.nominal_guess(problem, bounds)
+        warm = warm_start is not None and warm_start.raw is not None and warm_start.converged
+        x_init = guess.shifted_guess(self, warm_start, problem) if warm else self.nominal_guess(problem, bounds)
         x_init = np.clip(x_init, lbx, ubx)
+        solver, duals = self.solver, {}
+        if warm and self.warm_solver is not None:
+            solver, duals = self.warm_solver, {"lam_x0": warm_start.raw["lam_x"], "lam_g0": warm_start.raw["lam_g"]}
         t0 = time.perf_counter()
         self.deadline.deadline = t0 + wall_limit_s if wall_limit_s is not None else float("inf")
         try:
-            sol = self.solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+            sol = solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, **duals)
         finally:
             self.deadline.deadline = float("inf")
         elapsed = time.perf_counter() - t0
-        stats = self.solver.stats()
+        stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         converged = bool(stats.get("success", False)) and status in CONVERGED_STATUSES
         raw = {"x": np.array(sol["x"]).ravel(), "p": params, "lam_g": np.array(sol["lam_g"]).ravel(),

@@ -24,8 +24,22 @@ def ipopt_options(form, ipopt_cfg: dict, iteration_callback) -> dict:
     }
 
 
-def make_solver(form, nlp: dict, ipopt_cfg: dict, iteration_callback):
-    """``nlp`` = {"x", "p", "g", "f"} (CasADi symbols) compiled into the formulation's solver."""
+def warm_start_options(ipopt_cfg: dict) -> dict:
+    """Ipopt's primal-dual warm start: start from the given point and multipliers, pushed only
+    ``warm_start_push`` inside the bounds, with a small initial barrier (``warm_start_mu_init``)
+    since the start is near a solution."""
+    push = float(ipopt_cfg["warm_start_push"])
+    return {"warm_start_init_point": "yes", "warm_start_bound_push": push, "warm_start_bound_frac": push,
+            "warm_start_slack_bound_push": push, "warm_start_slack_bound_frac": push,
+            "warm_start_mult_bound_push": push, "mu_init": float(ipopt_cfg["warm_start_mu_init"])}
+
+
+def make_solver(form, nlp: dict, ipopt_cfg: dict, iteration_callback, warm: bool = False):
+    """``nlp`` = {"x", "p", "g", "f"} (CasADi symbols) compiled into the formulation's solver;
+    ``warm``: the variant that takes multipliers (``lam_x0``, ``lam_g0``) as well."""
     if form.solver == "ipopt":
-        return ca.nlpsol(f"to_{form.name}", "ipopt", nlp, ipopt_options(form, ipopt_cfg, iteration_callback))
+        options = ipopt_options(form, ipopt_cfg, iteration_callback)
+        if warm:
+            options["ipopt"].update(warm_start_options(ipopt_cfg))
+        return ca.nlpsol(f"to_{form.name}{'_warm' if warm else ''}", "ipopt", nlp, options)
     raise ValueError(f"unknown solver {form.solver!r}")
