@@ -34,6 +34,7 @@ SECTIONS = {
     "soak": ("Soak: one graph, many episodes (memory and file descriptors per node)", BENCHMARK_DIR / "soak.md"),
     "soak-sim": ("Soak with the simulator: one closed-loop graph, many episodes", BENCHMARK_DIR / "soak_sim.md"),
     "bags": ("Bag tools against bag size (bag info, bag play)", BENCHMARK_DIR / "bags.md"),
+    "oracle": ("Oracle inference time per cycle", BENCHMARK_DIR / "oracle.md"),
 }
 
 
