@@ -69,8 +69,10 @@ def test_a_failed_task_and_a_lost_worker_are_retried(tmp_path, cluster):
 
 def test_an_unreachable_scheduler_is_a_clear_error_and_loses_no_shard(tmp_path):
     (tmp_path / "CS1").mkdir(parents=True)
+    from lgrhp_offline.datagen import SAMPLE_SHAPES, write_shard
+
     shard = tmp_path / "CS1" / "shard_00000.npz"
-    np.savez(shard, cycle=np.array([0]))
+    write_shard(shard, {k: np.zeros((1, *shape)) for k, shape in SAMPLE_SHAPES.items()})  # a finished one
     with pytest.raises(RuntimeError, match="no Dask scheduler answers at tcp://127.0.0.1:9"):
         datagen_main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--scheduler", "tcp://127.0.0.1:9",
                       "--out", str(tmp_path)])

@@ -98,16 +98,16 @@ def test_a_primal_dual_warm_start_gives_the_same_plans(baseline1_to, monkeypatch
     import lgrhp_core.config as config
     from lgrhp_planner.to.formulation import baseline
 
-    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"ipopt": {"dual_warm_start": True}}}))
+    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"ipopt": {"dual_warm_start": False}}}))
     config.load_config.cache_clear()
     try:
-        warm_to = baseline(1).build()
+        primal_to = baseline(1).build()
     finally:
         monkeypatch.delenv(config.PATCH_ENV)
         config.load_config.cache_clear()
-    assert warm_to.warm_solver is not None and baseline1_to.warm_solver is None
-    primal = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to).run_episode(TERRAIN, max_cycles=5)
-    dual = RhpLoop(warm_to.form, online=False, compiled=warm_to).run_episode(TERRAIN, max_cycles=5)
+    assert primal_to.warm_solver is None and baseline1_to.warm_solver is not None  # the default: on
+    primal = RhpLoop(primal_to.form, online=False, compiled=primal_to).run_episode(TERRAIN, max_cycles=5)
+    dual = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to).run_episode(TERRAIN, max_cycles=5)
     assert [r.status for r in dual.reports] == [ONLINE] * 5, dual.stop_reason
     for a, b in zip(primal.plans, dual.plans):
         assert abs(b.cost - a.cost) <= 5e-3 * abs(a.cost)  # (footholds may differ by several cm: a flat optimum)

@@ -63,8 +63,10 @@ planner:
     lgrhp_max_iter: 200
     wall_time_cap_s: 30.0              # a hard stop (> 10x any budget): a cycle not converged by then is FAILED
     # a warm-started cycle (the solution of two cycles before) also reuses its multipliers, with
-    # Ipopt's warm_start_init_point; measured by ./lgrhp bench planner (benchmarks/)
-    dual_warm_start: false
+    # Ipopt's warm_start_init_point: LG-RHP's median solve 7.0% -> 4.0% of the budget on CS1
+    # (./lgrhp bench planner, benchmarks/planner_bench.md against benchmarks/dual_warm_start/);
+    # the offline evaluation's tables were made before, with the primal warm start only
+    dual_warm_start: true
     warm_start_push: 1.0e-6            # how far inside the bounds the warm start is pushed
     warm_start_mu_init: 1.0e-4         # the barrier parameter a warm start begins with
 
