@@ -176,6 +176,21 @@ def data_set_families(manifest_path: Path, given: dict[str, int | None]) -> dict
     return out
 
 
+def unlisted_shards(out_dir: Path, families: dict[str, int]) -> list[dict]:
+    """Summaries of finished shards the manifest does not list (a run killed between two manifest
+    writes): they are not rolled out again, so the manifest takes them from the shards."""
+    manifest_path = out_dir / "manifest.json"
+    listed = json.loads(manifest_path.read_text()).get("terrains", {}) if manifest_path.exists() else {}
+    found = []
+    for family, n in families.items():
+        for seed in range(n):
+            shard = out_dir / family / f"shard_{seed:05d}.npz"
+            if f"{family}/{seed}" not in listed and shard.exists():
+                found.append({"family": family, "seed": seed, "samples": len(read_shard(shard)["cycle"]), "failed": None,
+                              "stop_reason": "listed from its shard (the run that made it was stopped)", "wall_s": None})
+    return found
+
+
 def write_manifest(out_dir: Path, families: dict[str, int], summaries: list[dict]) -> None:
     import casadi
 
@@ -225,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     tasks = [TerrainTask(f, s, args.max_cycles) for f, n in families.items() for s in range(n)
              if not is_test_seed(s) and not finished_shard(args.out / f / f"shard_{s:05d}.npz")]
     args.out.mkdir(parents=True, exist_ok=True)
-    summaries = []
+    summaries = unlisted_shards(args.out, families)
     samples = 0
     with tqdm(total=len(tasks), desc="terrains", unit="terrain") as bar:
         for summary, cols in make_executor(args.workers, args.scheduler).map_unordered(rollout_terrain, tasks):

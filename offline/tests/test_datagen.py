@@ -27,8 +27,14 @@ def test_tiny_datagen_run_and_resume(tmp_path):
     manifest = json.loads((tmp_path / "manifest.json").read_text())
     assert manifest["samples"] == 4 and set(manifest["terrains"]) == {"CS1/0", "CS1/1"}
     mtime = shards[0].stat().st_mtime_ns
+    # a run stopped after writing a shard but before the manifest: the resumed run lists it
+    del manifest["terrains"]["CS1/1"]
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
     assert main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
     assert shards[0].stat().st_mtime_ns == mtime  # resumed: nothing recomputed
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert set(manifest["terrains"]) == {"CS1/0", "CS1/1"} and manifest["samples"] == 4
+    assert not manifest["families"]["CS1"]["pending_training_seeds"]
     assert is_test_seed(4) and not is_test_seed(3)
 
 
