@@ -256,7 +256,7 @@ def step_start_to_msg(step):
     for foot, pose in ((0, msg.left_sole_w), (1, msg.right_sole_w)):
         p = step.sole_pos_w[foot]
         pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
-        qx, qy, qz, qw = _quat_xyzw(step.sole_rot_w[foot])
+        qx, qy, qz, qw = quat_xyzw(step.sole_rot_w[foot])
         pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
     return msg
 
@@ -283,7 +283,8 @@ def step_start_from_msg(msg):
     return step
 
 
-def _quat_xyzw(rot) -> tuple[float, float, float, float]:
+def quat_xyzw(rot) -> tuple[float, float, float, float]:
+    """A rotation matrix (3, 3) as a quaternion (x, y, z, w), as ROS messages hold it."""
     import pinocchio as pin
 
     q = pin.Quaternion(np.asarray(rot, dtype=float))

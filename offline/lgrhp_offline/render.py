@@ -25,7 +25,6 @@ from lgrhp_ros import topics
 
 CAMERAS = ("follow", "side", "top")
 ROBOT_ALPHA = 0.7
-STATUS_NAMES = {0: "ONLINE", 1: "TIMEOUT", 2: "FAILED"}
 
 
 class RenderError(RuntimeError):
@@ -47,11 +46,9 @@ class Recording:
 
     def plan_at(self, t_s: float):
         """(cycle, Plan) whose executed step started last at or before ``t_s`` (None before the first)."""
-        current = None
-        for start_s, cycle, plan in self.plans:
-            if start_s <= t_s + 1e-9:
-                current = (cycle, plan)
-        return current
+        from lgrhp_sim.scene import executing_plan
+
+        return executing_plan(self.plans, t_s)
 
 
 def read_recording(bag: str | Path, fps: float) -> Recording:
@@ -212,17 +209,12 @@ class SceneDrawer:
             self._draw(p)
 
     def caption(self, t_s: float) -> str:
+        from lgrhp_sim.scene import status_text
+
         current = self.rec.plan_at(t_s)
-        if current is None:
-            return f"t = {t_s:5.2f} s   standing, planning cycle 0"
-        cycle = current[0]
-        report = self.rec.reports.get(cycle)
-        if report is None:
-            return f"t = {t_s:5.2f} s   cycle {cycle}"
-        budget = report.time_budget_s
-        share = f" ({100 * report.total_time_s / budget:.1f}%)" if budget > 0 else ""
-        return (f"t = {t_s:5.2f} s   cycle {cycle}   {STATUS_NAMES.get(report.status, report.status)}   "
-                f"compute {report.total_time_s:.3f} s / budget {budget:.2f} s{share}")
+        if current is not None and current[0] not in self.rec.reports:
+            return f"t = {t_s:5.2f} s   cycle {current[0]}"
+        return f"t = {t_s:5.2f} s   " + status_text(self.rec.reports[current[0]] if current is not None else None)
 
     def frame(self, t_s: float, q: np.ndarray, wrenches: dict, overlays: bool = True) -> np.ndarray:
         """One RGB frame (height, width, 3) uint8."""

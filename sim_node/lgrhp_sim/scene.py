@@ -23,7 +23,6 @@ JOINT_RGBA = (0.85, 0.85, 0.88, 1.0)
 FOOT_RGBA = {LEFT: (0.1, 0.4, 1.0, 0.9), RIGHT: (0.9, 0.2, 0.3, 0.9)}
 COM_PATH_RGBA = (1.0, 0.55, 0.0, 1.0)
 FORCE_RGBA = (0.1, 0.8, 0.2, 1.0)
-STATUS_NAMES = {0: "ONLINE", 1: "TIMEOUT", 2: "FAILED"}
 
 
 @dataclass
@@ -95,6 +94,17 @@ class RobotFigure:
         return out
 
 
+def executing_plan(plans: list, t_s: float):
+    """(cycle, Plan) of the plan whose executed step started last at or before ``t_s`` (None before
+    the first). ``plans``: [(start_time_s, cycle, Plan)] sorted by start time."""
+    current = None
+    for start_s, cycle, plan in plans:
+        if start_s > t_s + 1e-9:
+            break
+        current = (cycle, plan)
+    return current
+
+
 def plan_primitives(plan, terrain) -> list[Primitive]:
     """The planned CoM path and the footholds of every planned step."""
     out = [Primitive("com_path", "line_strip", COM_PATH_RGBA, points=np.asarray(plan.com_pos_w, dtype=float),
@@ -126,7 +136,7 @@ def status_text(report) -> str:
     if report is None:
         return "standing: planning cycle 0"
     share = f" ({100 * report.total_time_s / report.time_budget_s:.1f}%)" if report.time_budget_s > 0 else ""
-    return (f"cycle {report.cycle} {STATUS_NAMES.get(report.status, report.status)}: "
+    return (f"cycle {report.cycle} {report.status_name}: "
             f"{report.total_time_s:.3f} s of {report.time_budget_s:.2f} s{share}")
 
 

@@ -30,7 +30,7 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_msgs.msg import CentroidalPlan, CycleReport
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import topics
-from lgrhp_ros.conversions import PlanMessageError, plan_from_msg, report_from_msg, stamp_to_s, terrain_from_msg
+from lgrhp_ros.conversions import PlanMessageError, plan_from_msg, quat_xyzw, report_from_msg, stamp_to_s, terrain_from_msg
 from lgrhp_ros.runtime import SCENE_NODE, declare_parameters, run_node
 from lgrhp_sim import scene
 
@@ -43,19 +43,12 @@ _MARKER_TYPES = {"triangles": Marker.TRIANGLE_LIST, "lines": Marker.LINE_LIST, "
                  "arrow": Marker.ARROW, "text": Marker.TEXT_VIEW_FACING}
 
 
-def _quat_xyzw(rot: np.ndarray) -> tuple[float, float, float, float]:
-    import pinocchio as pin
-
-    q = pin.Quaternion(np.asarray(rot, dtype=float))
-    return float(q.x), float(q.y), float(q.z), float(q.w)
-
-
 def to_marker(p: scene.Primitive, marker_id: int, stamp) -> Marker:
     m = Marker()
     m.header.frame_id, m.header.stamp = WORLD_FRAME, stamp
     m.ns, m.id, m.type, m.action = p.name, marker_id, _MARKER_TYPES[p.kind], Marker.ADD
     m.color = ColorRGBA(r=float(p.rgba[0]), g=float(p.rgba[1]), b=float(p.rgba[2]), a=float(p.rgba[3]))
-    x, y, z, w = _quat_xyzw(p.rotation)
+    x, y, z, w = quat_xyzw(p.rotation)
     m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = x, y, z, w
     m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p.position)
     if p.kind in ("triangles", "box", "cylinder", "arrow"):
@@ -87,7 +80,7 @@ def to_scene_entity(p: scene.Primitive, timestamp):
     )
 
     color = Color(r=p.rgba[0], g=p.rgba[1], b=p.rgba[2], a=p.rgba[3])
-    x, y, z, w = _quat_xyzw(p.rotation)
+    x, y, z, w = quat_xyzw(p.rotation)
     pose = Pose(position=Vector3(x=float(p.position[0]), y=float(p.position[1]), z=float(p.position[2])),
                 orientation=Quaternion(x=x, y=y, z=z, w=w))
     points = [Point3(x=float(a), y=float(b), z=float(c)) for a, b, c in p.points]
@@ -111,7 +104,7 @@ def to_scene_entity(p: scene.Primitive, timestamp):
     elif p.kind == "arrow":
         tail, head = np.asarray(p.points[0]), np.asarray(p.points[1])
         length = float(np.linalg.norm(head - tail))
-        ax, ay, az, aw = _quat_xyzw(_x_towards(head - tail))
+        ax, ay, az, aw = quat_xyzw(_x_towards(head - tail))
         kinds["arrows"] = [ArrowPrimitive(
             pose=Pose(position=Vector3(x=float(tail[0]), y=float(tail[1]), z=float(tail[2])),
                       orientation=Quaternion(x=ax, y=ay, z=az, w=aw)),
@@ -219,10 +212,10 @@ class SceneNode(Node):
     def primitives(self) -> list:
         now_s = self.get_clock().now().nanoseconds * 1e-9
         prims = list(self._terrain_prims)
-        executing = [(c, plan) for start_s, c, plan in self.plans if start_s <= now_s + 1e-9]
-        cycle = executing[-1][0] if executing else None
+        executing = scene.executing_plan(self.plans, now_s)
+        cycle = executing[0] if executing else None
         if executing and self.terrain is not None:
-            prims += scene.plan_primitives(executing[-1][1], self.terrain)
+            prims += scene.plan_primitives(executing[1], self.terrain)
         if self.q is not None:
             prims += self.figure.primitives(self.q)
             soles = {f: (self.figure.data.oMf[fid].translation.copy(), self.figure.data.oMf[fid].rotation.copy())
