@@ -12,7 +12,8 @@ walked by LG-RHP with the family's trained oracle and by the baseline (1-step PH
 With ``--methods ... ground-truth`` the 3-step-PH baseline (the data set's ground truth) walks each episode
 too: too slow to be online, its offline episodic success is the ceiling an oracle trained on it
 can reach (on CS2 some windows cannot be walked by it either), and Table V then also gives each
-method's success on the episodes the ground truth walks.
+method's success on the episodes the ground truth walks. ``lgrhp-perfect`` is LG-RHP fed, each
+cycle, the ground truth's objective solved from that cycle's start: the ceiling of any oracle.
 On CS2 the episodes are also counted by where the large slope runs downhill, seen from its
 foot (forward, inward, backward, outward: :func:`lgrhp_core.terrain_gen.downhill_direction`).
 
@@ -239,7 +240,7 @@ def evaluate_terrain(task: tuple) -> dict:
     from lgrhp_core.terrain_gen import episode_window
     from lgrhp_oracle.model import checkpoint_path, load_oracle, oracle_family
     from lgrhp_oracle.predict import oracle_provider
-    from lgrhp_planner.rhp import RhpLoop
+    from lgrhp_planner.rhp import RhpLoop, perfect_objective_provider
     from lgrhp_planner.to.formulation import baseline, lgrhp
 
     torch.set_num_threads(1)
@@ -255,17 +256,21 @@ def evaluate_terrain(task: tuple) -> dict:
     if start is None:
         return result
     loops = []
+    to_lg = lgrhp().built() if {methods.LGRHP, methods.LGRHP_PERFECT} & set(wanted) else None
     if methods.LGRHP in wanted:
         oracle = load_oracle(checkpoint_path(oracle_family(family), checkpoints), family=oracle_family(family))
-        to_lg = lgrhp().built()
         loops.append((LG_RHP, RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)))
     if methods.BASELINE in wanted:
         steps = methods.paper_baseline_steps(family)
         base = baseline(steps).built()
         loops.append((display_name(methods.BASELINE, steps), RhpLoop(base.form, online=True, compiled=base)))
-    if methods.GROUND_TRUTH in wanted:
+    if methods.GROUND_TRUTH in wanted or methods.LGRHP_PERFECT in wanted:
         truth = baseline(methods.GROUND_TRUTH_PREDICTION_STEPS).built()
+    if methods.GROUND_TRUTH in wanted:
         loops.append((GROUND_TRUTH, RhpLoop(truth.form, online=True, compiled=truth)))
+    if methods.LGRHP_PERFECT in wanted:
+        provider = perfect_objective_provider(terrain, methods.GROUND_TRUTH_PREDICTION_STEPS, compiled=truth)
+        loops.append((display_name(methods.LGRHP_PERFECT), RhpLoop(to_lg.form, provider, online=True, compiled=to_lg)))
     for name, loop in loops:
         ep = loop.run_episode(terrain, max_cycles=last, start=start)
         result["episodes"][name] = ep
@@ -376,7 +381,8 @@ def main(argv: list[str] | None = None) -> int:
                            "finish twice as fast but measured ~20%% longer solve times)")
     parser.add_argument("--methods", nargs="+", choices=methods.EVALUATED_METHODS,
                         default=[methods.LGRHP, methods.BASELINE],
-                        help=f"ground-truth: the {GROUND_TRUTH} as well (the ceiling; ~10 s per cycle)")
+                        help=f"ground-truth: the {GROUND_TRUTH} as well (the ceiling; ~10 s per cycle); "
+                             "lgrhp-perfect: LG-RHP fed the ground truth's objective each cycle (the oracle's ceiling)")
     parser.add_argument("--merge", action="store_true",
                         help="keep the results of the other families and methods already in <out>")
     parser.add_argument("--replot", action="store_true", help="only redraw the plots from <out>/cycles.csv and results.json")

@@ -112,6 +112,18 @@ def test_tiny_evaluation_run(tmp_path):
             (e["terrain"], e["method"]) for e in episodes)
 
 
+def test_lgrhp_with_the_perfect_oracle(tmp_path):
+    """lgrhp-perfect: LG-RHP fed the 3-step PH's objective from each cycle's own start."""
+    from lgrhp_offline.evaluate import main
+
+    assert main(["--families", "CS1", "--limit", "1", "--max-cycles", "2", "--methods", "lgrhp-perfect",
+                 "--out", str(tmp_path)]) == 0
+    results = json.loads((tmp_path / "results.json").read_text())["results"]
+    assert set(results) == {"CS1/LG-RHP (perfect oracle)"}
+    summary = results["CS1/LG-RHP (perfect oracle)"]
+    assert summary["episodes"] == 1 and summary["cycles"] == 2 and summary["fail_rate"] == 0.0
+
+
 def test_rates_on_the_episodes_the_ground_truth_walks():
     from lgrhp_offline.evaluate import GROUND_TRUTH, add_walkable_rates, format_tables
 
