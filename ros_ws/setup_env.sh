@@ -46,6 +46,9 @@ mkdir -p "$root/build"
   || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
 step "generating the MuJoCo Talos model"
 "$venv/bin/python" -P -m lgrhp_sim.mujoco_model >&2
+step "compiling the controller's QP functions (CasADi code generation, C compiler)"
+"$venv/bin/python" -P -m lgrhp_controller.qp_function \
+  || echo "lgrhp setup: no compiled QP functions; the controller runs them interpreted (slower)" >&2
 "${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"
 step "done: $(du -sh "$venv" | cut -f1) in $venv"

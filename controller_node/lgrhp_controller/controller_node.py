@@ -36,6 +36,7 @@ timing ``standing_budget_s``, ``fallback_stand_s``, ``max_attempts``, ``verdict_
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -78,6 +79,8 @@ class Controller(Node):
         self.terrain_name, self.next_terrain = None, None  # the episode's; a new one waiting for the robot
         self.tracking_period_s, self.wait_for_planner_s = float(p["tracking_error_period_s"]), float(p["wait_for_planner_s"])
         self.wbc = WholeBodyController()
+        self.wbc.log = self.get_logger().info
+        self.wbc.prepare()  # the QP functions of all contact modes now, not in the walk's first ticks
         cfg = self.wbc.cfg
         # the loop's timing: the config's values unless set as parameters
         self.loop_cfg = {name: p[name] for name in cfg["loop"]}
@@ -91,7 +94,7 @@ class Controller(Node):
         self.last_state_t = -1.0
         self.last_tracking_t = -1e9
         self.done_since = None
-        self.compute_s, self.ticks = 0.0, 0
+        self.compute_s, self.publish_s, self.ticks = 0.0, 0.0, 0  # wall time summed over the ticks
         self.waiting_states = []  # synchronized: states held at a step boundary until the planner's verdict
         self.ready = self.expected_cycles == 0
         self.started_wall = time.monotonic()
@@ -249,18 +252,21 @@ class Controller(Node):
         else:
             tau, dv = out.tau, out.dv
             self.last_tau = tau
+        t1 = time.perf_counter()
         self._command(state, tau, dv)
-        compute_s = time.perf_counter() - t0
+        compute_s = time.perf_counter() - t0  # the whole tick, state in to command out
         self.compute_s += compute_s
+        self.publish_s += compute_s - (t1 - t0)
         self.ticks += 1
         if out is None:
             return
-        fell = float(np.linalg.norm(out.com_w - ref.com_pos_w)) > self.fall_com_error_m
+        com_error_m = math.dist(out.com_w, ref.com_pos_w)
+        fell = com_error_m > self.fall_com_error_m
         if fell or t - self.last_tracking_t >= self.tracking_period_s - 1e-9:
             self.last_tracking_t = t
             self._publish_tracking(state.header.stamp, ref, out, compute_s)
         if fell:
-            self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {np.linalg.norm(out.com_w - ref.com_pos_w):.2f} m "
+            self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {com_error_m:.2f} m "
                                     f"from its reference); stopping")
             raise SystemExit(0)
         self._check_done(t)
@@ -331,7 +337,8 @@ class Controller(Node):
             self.done_since = t
             errors = ", ".join(f"{1000 * s.landing_error_m:.1f}" for s in sched.steps)
             line = (f"walked {len(sched.steps)} of {sched.expected_cycles} steps; landing errors [mm]: {errors}; "
-                    f"controller {1000 * self.compute_s / max(1, self.ticks):.2f} ms per tick")
+                    f"controller {1000 * self.compute_s / max(1, self.ticks):.2f} ms per tick "
+                    f"(of which publishing the command {1000 * self.publish_s / max(1, self.ticks):.2f} ms)")
             if sched.failed:
                 self.get_logger().error(f"episode FAILED: {sched.failed}; {line}")
             else:

@@ -3,7 +3,8 @@
     min 1/2 x^T H x + g^T x   s.t.   A x = b,   l <= C x <= u,   x = [dv (nv), f (12 per stance foot)]
 
 Each task (:mod:`lgrhp_controller.tasks`) and constraint (:mod:`lgrhp_controller.constraints`)
-writes its own rows; :meth:`lgrhp_controller.tsid.WholeBodyController.compute` composes them.
+writes its own rows, as CasADi SX expressions of the tick's inputs
+(:mod:`lgrhp_controller.qp_function` composes them once per contact mode into one function).
 Row layout: A = [floating-base dynamics (6); rigid contact (6 per stance foot)], C = [friction
 and normal force (21 per stance foot); torque limits (na)].
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
+import casadi as ca
 
 #: rows of one stance foot in C: 4 pyramid facets and the unilateral force per corner, then
 #: the foot's total normal force
@@ -23,14 +24,14 @@ INFINITY = 1e20
 class QpTerms:
     nv: int                     # acceleration variables
     stance: tuple               # the stance feet, in force-variable order
-    h: np.ndarray               # (n, n)
-    g: np.ndarray               # (n,)
-    eq_a: np.ndarray            # (6 + 6 s, n)
-    eq_b: np.ndarray
-    c_in: np.ndarray            # (21 s + na, n)
-    l_in: np.ndarray
-    u_in: np.ndarray
-    contact_jac: np.ndarray     # (12 s, nv): the corner points' Jacobians, stacked
+    h: ca.SX                    # (n, n)
+    g: ca.SX                    # (n,)
+    eq_a: ca.SX                 # (6 + 6 s, n)
+    eq_b: ca.SX
+    c_in: ca.SX                 # (21 s + na, n)
+    l_in: ca.SX
+    u_in: ca.SX
+    contact_jac: ca.SX          # (12 s, nv): the corner points' Jacobians, stacked
     # weighted least-squares task rows |jac dv - target|^2, stacked into (h, g) by :meth:`add_tasks`
     task_jacs: list = field(default_factory=list)
     task_targets: list = field(default_factory=list)
@@ -38,35 +39,41 @@ class QpTerms:
 
     @classmethod
     def empty(cls, nv: int, stance: tuple) -> "QpTerms":
+        """All-zero terms (structural zeros: an entry no term writes costs nothing)."""
         s, na = len(stance), nv - 6
         n = nv + 12 * s
         n_in = FOOT_FORCE_ROWS * s + na
-        return cls(nv, stance, np.zeros((n, n)), np.zeros(n), np.zeros((6 + 6 * s, n)), np.zeros(6 + 6 * s),
-                   np.zeros((n_in, n)), np.full(n_in, -INFINITY), np.zeros(n_in), np.zeros((12 * s, nv)))
+        return cls(nv, stance, ca.SX(n, n), ca.SX(n, 1), ca.SX(6 + 6 * s, n), ca.SX(6 + 6 * s, 1),
+                   ca.SX(n_in, n), ca.SX.zeros(n_in, 1) - INFINITY, ca.SX.zeros(n_in, 1), ca.SX(12 * s, nv))
 
-    @property
-    def diagonal(self) -> np.ndarray:
-        """A writable view of H's diagonal."""
-        return self.h.reshape(-1)[:: self.h.shape[0] + 1]
+    def add_diagonal(self, cols: slice, values) -> None:
+        """H[i, i] += values for i in ``cols`` (``values`` a scalar or one per column)."""
+        size = cols.stop - cols.start
+        values = ca.SX(values)
+        self.h[cols, cols] += ca.diag(ca.repmat(values, size, 1) if values.numel() == 1 else values)
 
     def force_columns(self, i: int) -> slice:
         """The 12 force variables of the i-th stance foot."""
         return slice(self.nv + 12 * i, self.nv + 12 * i + 12)
 
-    def add_task(self, jac: np.ndarray, target: np.ndarray, weight: float) -> None:
+    def add_task(self, jac, target, weight) -> None:
         """A task on the accelerations: weight |jac dv - target|^2 (jac (k, nv), target (k,))."""
         self.task_jacs.append(jac)
         self.task_targets.append(target)
-        self.task_weights.append(np.full(len(target), weight))
+        self.task_weights += [weight] * target.shape[0]
 
     def add_tasks(self) -> None:
-        """Stack the tasks into (H, g) in one product (not one per task)."""
-        jac = np.concatenate(self.task_jacs)
-        weights = np.concatenate(self.task_weights)
+        """Stack the tasks into (H, g)."""
+        jac = ca.vertcat(*self.task_jacs)
+        weighted = ca.diag(ca.vertcat(*self.task_weights)) @ jac
         nv = self.nv
-        self.h[:nv, :nv] += jac.T @ (weights[:, None] * jac)
-        self.g[:nv] -= jac.T @ (weights * np.concatenate(self.task_targets))
+        self.h[:nv, :nv] += jac.T @ weighted
+        self.g[:nv] -= weighted.T @ ca.vertcat(*self.task_targets)
 
     def contact_rows(self) -> slice:
         """The rows of C that keep the forces in their cones (all but the torque limits)."""
         return slice(0, FOOT_FORCE_ROWS * len(self.stance))
+
+    def torque_rows(self) -> slice:
+        """The rows of C that bound the joint torques: tau = C[rows] x + h_j."""
+        return slice(FOOT_FORCE_ROWS * len(self.stance), None)

@@ -20,12 +20,13 @@ each keeps its dimensions and warm start.
 """
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
-from lgrhp_controller import constraints, tasks
-from lgrhp_controller.qp_terms import QpTerms
+from lgrhp_controller import qp_function
+from lgrhp_controller.qp_terms import FOOT_FORCE_ROWS
 from lgrhp_controller.reference import CentroidalReference
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
@@ -103,11 +104,12 @@ class WholeBodyController:
         self.w = {k: float(v) for k, v in self.cfg["weights"].items()}
         self._pin = pin
         self._qps: dict = {}
-        self._lower = np.tril_indices(self.nv_qp, -1)
+        self._qp_functions: dict = {}
+        self.log = lambda line: print(f"[wbc] {line}", file=sys.stderr, flush=True)  # a node sets its logger
         self.min_normal_force_n = float(self.cfg["min_normal_force_n"])
         # the legs move freely to place the CoM; the torso stays near the posture
-        legs = np.array([name.startswith("leg_") for name in list(self.qp_model.names)[2:]])
-        self.posture_weights = np.where(legs, self.w["posture_legs"], self.w["posture_upper_body"])
+        self.leg_joints = np.array([name.startswith("leg_") for name in list(self.qp_model.names)[2:]])
+        self.qp_function_mode = str(self.cfg.get("qp_function", "compiled"))
 
     # -- kinematics -----------------------------------------------------------------------
     def sole_poses(self, q: np.ndarray) -> dict:
@@ -129,14 +131,14 @@ class WholeBodyController:
         pin.dccrba(m, d, q, v)  # Ag and its time derivative
         pin.forwardKinematics(m, d, q, v, np.zeros(self.nv_qp))  # accelerations with dv = 0: the drifts J_dot v
 
-    def _frame_terms(self, frame_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J (6, nv), drift J_dot v (6,), velocity (6,)) of a frame, world-aligned at its origin."""
+    def _frame_terms(self, frame_id: int, inputs: dict, prefix: str) -> None:
+        """J (6, nv), drift J_dot v (6,) and velocity (6,) of a frame, world-aligned at its origin,
+        into the QP function's inputs ``<prefix>_jac``, ``_drift``, ``_vel``."""
         pin = self._pin
         rf = pin.LOCAL_WORLD_ALIGNED
-        jac = pin.getFrameJacobian(self.qp_model, self.data, frame_id, rf)
-        drift = pin.getFrameClassicalAcceleration(self.qp_model, self.data, frame_id, rf).vector
-        vel = pin.getFrameVelocity(self.qp_model, self.data, frame_id, rf).vector
-        return jac, drift, vel
+        inputs[prefix + "_jac"][...] = pin.getFrameJacobian(self.qp_model, self.data, frame_id, rf)
+        inputs[prefix + "_drift"][...] = pin.getFrameClassicalAcceleration(self.qp_model, self.data, frame_id, rf).vector
+        inputs[prefix + "_vel"][...] = pin.getFrameVelocity(self.qp_model, self.data, frame_id, rf).vector
 
     # -- the QP ---------------------------------------------------------------------------
     def _solver(self, stance: tuple, n: int, n_eq: int, n_in: int):
@@ -195,64 +197,84 @@ class WholeBodyController:
         """Torques for state (q (nq,), v (nv,)) in Pinocchio conventions tracking ``ref``
         (``state_updated``: :meth:`update_state` was just called with the same q, v).
 
-        Composes the QP from its tasks (:mod:`.tasks`) and constraints (:mod:`.constraints`),
-        each assembled with block operations: at 500 Hz the assembly, not the solve, is what
-        costs time in Python.
+        Pinocchio's terms and the rotation errors are computed here; the QP's matrices come from
+        the contact mode's compiled function (:mod:`.qp_function`), which composes the tasks
+        (:mod:`.tasks`) and constraints (:mod:`.constraints`).
         """
         if not state_updated:
             self._update(q, v)
         q_full = q
         q, v = self._qr, self._vr  # the QP model's
-        d, kp, w = self.data, self.kp, self.w
+        d, pin = self.data, self._pin
         stance = tuple(f for f in (LEFT, RIGHT) if ref.feet[f].in_contact)
-        qp = QpTerms.empty(self.nv_qp, stance)
+        function = self._qp_function(stance)
+        inputs = function.inputs
+        inputs["mass_matrix_upper"][...] = d.M
+        inputs["nle"][...] = d.nle
+        inputs["ag"][...] = d.Ag
+        inputs["dag"][...] = d.dAg
+        inputs["v"][...] = v
+        com = d.com[0].copy()
+        inputs["com_w"][...] = com
+        inputs["com_vel_w"][...] = d.vcom[0]
+        self._frame_terms(self.base_id, inputs, "base")
         soles = {f: d.oMf[i] for f, i in self.sole_ids.items()}
-
-        com, com_vel = d.com[0].copy(), d.vcom[0].copy()
-        ang_mom = d.Ag[3:6] @ v
-        tasks.centroidal_momentum(qp, d.Ag, d.dAg @ v, self.mass_kg, com, com_vel, ang_mom, ref, kp, w)
-        tasks.base_orientation(qp, d.oMf[self.base_id].rotation, self._frame_terms(self.base_id),
-                               {f: s.rotation for f, s in soles.items()}, kp, w)
-        tasks.posture(qp, self._pin.difference(self.qp_model, q, self.q_posture_qp)[6:], v[6:], self.posture_weights, kp)
-        tasks.acceleration_regularisation(qp, w)
+        # the base upright, its yaw between the feet's yaws
+        heading = soles[LEFT].rotation[:2, 0] + soles[RIGHT].rotation[:2, 0]
+        base_rot_des = pin.rpy.rpyToMatrix(0.0, 0.0, float(np.arctan2(heading[1], heading[0])))
+        inputs["base_rotation_error_w"][...] = pin.log3(base_rot_des @ d.oMf[self.base_id].rotation.T)
+        inputs["q_error"][...] = pin.difference(self.qp_model, q, self.q_posture_qp)[6:]
+        inputs["com_pos_ref"][...] = ref.com_pos_w
+        inputs["com_vel_ref"][...] = ref.com_vel_w
+        inputs["com_acc_ref"][...] = ref.com_acc_w
+        inputs["ang_mom_ref"][...] = ref.ang_mom_w
+        inputs["ang_mom_rate_ref"][...] = ref.ang_mom_rate_w
         for foot in (LEFT, RIGHT):
             foot_ref, placement = ref.feet[foot], soles[foot]
-            sole_terms = self._frame_terms(self.sole_ids[foot])
-            if not foot_ref.in_contact:
-                tasks.swing_foot(qp, foot_ref, placement, sole_terms, kp, w)
-                continue
-            i = stance.index(foot)
-            constraints.rigid_contact(qp, i, sole_terms, kp["contact_kp"])
-            constraints.corner_jacobians(qp, i, self.corners_sole, placement.rotation, sole_terms[0])
-            constraints.friction_cones(qp, i, placement.rotation, self.mu, self.min_normal_force_n,
-                                       foot_ref.max_normal_force_n)
-            tasks.force_reference(qp, i, foot_ref.corner_forces_w, w)
-        qp.add_tasks()
+            self._frame_terms(self.sole_ids[foot], inputs, f"sole_{foot}")
+            if foot_ref.in_contact:
+                inputs[f"sole_rot_{foot}"][...] = placement.rotation
+                inputs[f"corner_forces_{foot}"][...] = foot_ref.corner_forces_w.reshape(12)
+                inputs[f"max_normal_force_{foot}"][0] = foot_ref.max_normal_force_n
+            else:
+                error = inputs[f"swing_pose_error_{foot}"]
+                error[:3] = foot_ref.pos_w - placement.translation
+                error[3:] = pin.log3(foot_ref.rot_w @ placement.rotation.T)
+                inputs[f"swing_vel_ref_{foot}"][...] = foot_ref.vel_w
+                inputs[f"swing_acc_ref_{foot}"][...] = foot_ref.acc_w
+        qp = function()
 
-        mass_matrix = d.M.copy()  # Pinocchio fills the upper triangle only
-        mass_matrix[self._lower] = mass_matrix.T[self._lower]
-        constraints.floating_base_dynamics(qp, mass_matrix, d.nle)
-        constraints.torque_limits(qp, mass_matrix, d.nle, self.tau_max_qp)
-
-        x, status = self._solve(stance, qp.h, qp.g, qp.eq_a, qp.eq_b, qp.c_in, qp.l_in, qp.u_in)
+        x, status = self._solve(stance, *(qp[name] for name in qp_function.OUTPUTS))
         if x is None:
             # No torques within the limits keep the stance feet flat with forces in their cones:
             # solve without the torque rows (the torques are clipped below) rather than give up.
-            rows = qp.contact_rows()
-            x, status = self._solve(stance + ("relaxed",), qp.h, qp.g, qp.eq_a, qp.eq_b, qp.c_in[rows], qp.l_in[rows],
-                                    qp.u_in[rows])
+            rows = slice(0, FOOT_FORCE_ROWS * len(stance))
+            x, status = self._solve(stance + ("relaxed",), qp["h"], qp["g"], qp["eq_a"], qp["eq_b"], qp["c_in"][rows],
+                                    qp["l_in"][rows], qp["u_in"][rows])
             if x is None:
                 raise QpInfeasible(f"inverse-dynamics QP: {status} (also without torque limits)")
             status += "_WITHOUT_TORQUE_LIMITS"
-        return self._output(qp, x, mass_matrix, q_full, com, ang_mom, soles, status)
+        # the actuated rows of the dynamics: tau = M_j dv + h_j - Jc_j^T f, the torque limits' rows
+        tau = qp["c_in"][FOOT_FORCE_ROWS * len(stance):] @ x + d.nle[6:]
+        return self._output(stance, x, tau, q_full, com, d.Ag[3:6] @ v, soles, status)
 
-    def _output(self, qp: QpTerms, x: np.ndarray, mass_matrix: np.ndarray, q_full: np.ndarray, com: np.ndarray,
+    def _qp_function(self, stance: tuple) -> qp_function.QpFunction:
+        """The contact mode's QP function, built on its first use (~0.3 s from the cache)."""
+        if stance not in self._qp_functions:
+            self._qp_functions[stance] = qp_function.QpFunction(self, stance, self.qp_function_mode, self.log)
+        return self._qp_functions[stance]
+
+    def prepare(self) -> None:
+        """Build the QP functions of every contact mode of a walk now (not in the first ticks)."""
+        for stance in qp_function.CONTACT_MODES:
+            self._qp_function(stance)
+
+    def _output(self, stance: tuple, x: np.ndarray, tau: np.ndarray, q_full: np.ndarray, com: np.ndarray,
                 ang_mom: np.ndarray, soles: dict, status: str) -> ControlOutput:
-        """The whole robot's command from a QP solution: the QP's joints' torques, and the
+        """The whole robot's command from a QP solution: the QP's joints' torques ``tau``, and the
         gravity torque on the locked ones."""
-        nv = qp.nv
-        tau = constraints.joint_torques(qp, mass_matrix, self.data.nle, x)
-        forces = {foot: x[nv + 12 * i:nv + 12 * i + 12].reshape(4, 3) for i, foot in enumerate(qp.stance)}
+        nv = self.nv_qp
+        forces = {foot: x[nv + 12 * i:nv + 12 * i + 12].reshape(4, 3) for i, foot in enumerate(stance)}
         tau_full = self._pin.computeGeneralizedGravity(self.model, self.full_data, q_full)[6:]
         tau_full[self.active] = tau
         dv_full = np.zeros(self.nv)

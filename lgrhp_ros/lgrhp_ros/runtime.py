@@ -86,6 +86,30 @@ def spin_until_shutdown(node) -> None:
         executor.remove_node(node)
 
 
+def _start_profile():
+    """A running cProfile.Profile when ``LGRHP_PROFILE_DIR`` asks for one, else None."""
+    if not os.environ.get("LGRHP_PROFILE_DIR"):
+        return None
+    import cProfile
+
+    profile = cProfile.Profile()
+    profile.enable()
+    return profile
+
+
+def _write_profile(profile, node) -> None:
+    if profile is None:
+        return
+    from pathlib import Path
+
+    profile.disable()
+    out = Path(os.environ["LGRHP_PROFILE_DIR"])
+    out.mkdir(parents=True, exist_ok=True)
+    name = node.get_name() if node is not None else Path(sys.argv[0]).name
+    profile.dump_stats(str(out / f"{name}.pstats"))
+    print(f"[{name}] profile: {out / (name + '.pstats')}", file=sys.stderr, flush=True)
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False) -> int:
     """Create the node with ``make_node()`` (its class) after rclpy.init, spin it, and return an
     exit code.
@@ -97,12 +121,17 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
 
     The node may define ``close()``: it is called once on the way out (after SIGINT or
     SIGTERM too), before the context shuts down, e.g. to finalise a file.
+
+    With ``LGRHP_PROFILE_DIR`` set, the spin runs under cProfile and the profile is written to
+    ``<dir>/<node name>.pstats`` on the way out (read it with ``python -m pstats``): how a node's
+    time splits in the running graph, middleware included.
     """
     faulthandler.enable()  # a crash in a binding prints the Python stack into the node's log
     rclpy.init(args=sys.argv if args is None else args)
     die_with_the_launcher()  # after init: rclpy's SIGTERM handler stops the node cleanly
     node = None
     code = 0
+    profile = _start_profile()
     try:
         node = make_node()
         if lean:
@@ -130,6 +159,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
         # cyclic garbage holding rcl objects dies now, while the node and the context it needs
         # are still alive, not in the middle of close() (the recorder's exit segfault)
         gc.collect()
+        _write_profile(profile, node)
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:

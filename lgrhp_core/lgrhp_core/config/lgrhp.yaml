@@ -123,6 +123,9 @@ controller:
   locked_joints: {prefixes: [arm_, gripper_, head_], kp_per_effort_limit: 20.0, kd_per_kp_s: 0.05}
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
   min_normal_force_n: 0.0
+  # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
+  # (CasADi's SX virtual machine, ~10x slower; also what runs when no C compiler is found)
+  qp_function: compiled
   swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing
   landing_depth_m: 0.01                # the swing aims this far into the landing surface (sure touch-down)
 

@@ -1,0 +1,101 @@
+"""The compiled QP function: the structural zeros it assumes are zeros of Pinocchio's terms, the
+compiled and the interpreted function agree, and a missing compiler falls back to the
+interpreted one (the QP's solution is checked against the rigid-body dynamics in
+test_controller.py)."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from lgrhp_controller import qp_function
+from lgrhp_controller.reference import standing_reference
+from lgrhp_controller.tsid import WholeBodyController
+from lgrhp_core import LEFT, RIGHT
+
+
+@pytest.fixture(scope="module")
+def wbc():
+    return WholeBodyController()
+
+
+def _random_state(wbc, rng):
+    q = wbc.talos.q_reference.copy()
+    q[7:] += rng.normal(0, 0.1, wbc.na)
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rng.normal(0, 0.1, 3))).coeffs()
+    return q, rng.normal(0, 0.3, wbc.nv)
+
+
+def test_jacobian_and_mass_matrix_zeros_are_structural(wbc):
+    """What the function drops (outside the kinematic tree's pattern) is zero in Pinocchio's terms."""
+    model, data = wbc.qp_model, wbc.qp_model.createData()
+    rng = np.random.default_rng(3)
+    mass_pattern = np.array(ca.DM(qp_function.mass_matrix_sparsity(model), 1))  # dense 0/1
+    for _ in range(3):
+        q, v = _random_state(wbc, rng)
+        qr, vr = q[wbc.q_map], v[wbc.v_map]
+        pin.computeAllTerms(model, data, qr, vr)
+        pin.updateFramePlacements(model, data)
+        mass = np.triu(data.M) + np.triu(data.M, 1).T
+        assert np.all(mass[mass_pattern == 0] == 0.0)
+        assert (mass_pattern == 0).sum() >= 2 * 6 * 6  # at least the two legs do not couple: a real saving
+        for frame_id in (wbc.base_id, *wbc.sole_ids.values()):
+            jac = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
+            pattern = np.array(ca.DM(qp_function.jacobian_sparsity(model, model.frames[frame_id].parentJoint), 1))
+            assert np.all(jac[pattern == 0] == 0.0)
+            assert np.all(np.abs(jac[:, pattern.any(axis=0)]).sum(axis=0) > 0)  # and no column kept for nothing
+
+
+def _qp(wbc, function: qp_function.QpFunction, q, v, ref) -> dict:
+    """The QP's matrices from ``function`` for this state (the controller's own inputs)."""
+    wbc._qp_functions[function.stance] = function
+    captured = {}
+    solve = wbc._solve
+
+    def spy(key, *matrices):
+        captured.update(zip(qp_function.OUTPUTS, (np.array(m) for m in matrices)))
+        return solve(key, *matrices)
+
+    wbc._solve = spy
+    try:
+        wbc.compute(q, v, ref)
+    finally:
+        wbc._solve = solve
+        del wbc._qp_functions[function.stance]
+    return captured
+
+
+@pytest.mark.parametrize("stance", qp_function.CONTACT_MODES)
+def test_compiled_and_interpreted_functions_agree(wbc, stance):
+    rng = np.random.default_rng(7)
+    q, v = _random_state(wbc, rng)
+    soles, com = wbc.update_state(q, v)
+    ref = standing_reference(com + rng.normal(0, 0.02, 3), soles, wbc.weight_n)
+    ref.com_vel_w, ref.ang_mom_w = rng.normal(0, 0.1, 3), rng.normal(0, 1.0, 3)
+    for foot in (LEFT, RIGHT):
+        if foot not in stance:
+            ref.feet[foot].in_contact = False
+            ref.feet[foot].pos_w = ref.feet[foot].pos_w + [0.03, 0.0, 0.05]
+            ref.feet[foot].vel_w = rng.normal(0, 0.2, 6)
+    compiled = qp_function.QpFunction(wbc, stance, "compiled")
+    interpreted = qp_function.QpFunction(wbc, stance, "interpreted")
+    assert compiled.mode == "compiled" and interpreted.mode == "interpreted"
+    a, b = _qp(wbc, compiled, q, v, ref), _qp(wbc, interpreted, q, v, ref)
+    n = wbc.nv_qp + 12 * len(stance)
+    assert a["h"].shape == (n, n) and a["c_in"].shape == (21 * len(stance) + wbc.nv_qp - 6, n)
+    for name in qp_function.OUTPUTS:
+        np.testing.assert_allclose(a[name], b[name], rtol=1e-12, atol=1e-9, err_msg=name)
+    np.testing.assert_allclose(a["h"], a["h"].T, atol=1e-9)  # H symmetric, as ProxSuite assumes
+
+
+def test_no_compiler_falls_back_to_the_interpreted_function(wbc, tmp_path, monkeypatch):
+    monkeypatch.setenv("LGRHP_CACHE_DIR", str(tmp_path))  # nothing cached: it has to compile
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    lines = []
+    function = qp_function.QpFunction(wbc, (LEFT,), "compiled", log=lines.append)
+    assert function.mode == "interpreted"
+    assert any("no C compiler" in line and "interpreted" in line for line in lines)
+    assert not list(tmp_path.rglob("*.so")) and not list(tmp_path.rglob("*.part"))
+    with pytest.raises(ValueError, match="qp_function"):
+        qp_function.QpFunction(wbc, (LEFT,), "jit")
