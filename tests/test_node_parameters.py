@@ -26,3 +26,17 @@ def test_a_started_node_refuses_to_change_a_parameter(processes, rcl_node):
     result = call(put, SetParameters.Request(parameters=[new])).results[0]
     assert not result.successful and "read-only" in result.reason, result
     assert call(get, GetParameters.Request(names=["seed"])).values[0].integer_value == 3
+
+
+def test_a_node_writes_its_profile_when_asked(processes, ros_env, tmp_path):
+    """LGRHP_PROFILE_DIR: the node's spin runs under cProfile, written on the way out (SIGINT)."""
+    import pstats
+
+    from ros_helpers import wait_for
+
+    profiles = tmp_path / "profiles"
+    proc = processes.start("profiled", [venv_script("lgrhp-terrain")], env={**ros_env, "LGRHP_PROFILE_DIR": str(profiles)})
+    wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
+    assert processes.stop(proc) == 0, proc.log_path.read_text()
+    stats = pstats.Stats(str(profiles / "terrain.pstats"))
+    assert any(name == "spin_until_shutdown" for _, _, name in stats.stats), "the spin is not in the profile"

@@ -12,7 +12,8 @@ Cases, each a real graph run (separate processes over loopback DDS):
 for each ``--modes`` (synchronized, realtime) and ``--methods`` (LG-RHP; the baseline with the
 paper's prediction horizon: 1 step on CS1, 2 on CS2). Per run: cycles planned and on time,
 deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, the simulator's
-real-time factor; next to it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the
+real-time factor, the controller's wall time per tick (in brackets: publishing the command, from
+its log); next to it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the
 same terrain (``oracle_node/data/evaluation/cycles.csv``).
 
 Results: ``benchmarks/closed_loop.{md,json}``. Each finished run is stored at
@@ -48,6 +49,16 @@ def sim_rtf(log: Path) -> float:
     found = (re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text())
              if log.exists() else [])
     return float(found[-1]) if found else float("nan")
+
+
+def controller_tick_ms(log: Path) -> tuple[float, float]:
+    """(wall time per tick, of which publishing the command) [ms] from the controller's log."""
+    found = (re.findall(r"controller ([0-9.]+) ms per tick(?: \(of which publishing the command ([0-9.]+) ms\))?",
+                        log.read_text()) if log.exists() else [])
+    if not found:
+        return float("nan"), float("nan")
+    tick, publish = found[-1]
+    return float(tick), float(publish) if publish else float("nan")
 
 
 def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
@@ -107,6 +118,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     return {"case": name, "family": family, "seed": seed, "terrain": terrain.name, "method": method, "mode": mode,
             "exit": proc.returncode, "verdict": verdict, "sim_s": summary.get("sim_time_s", 0.0),
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
+            "controller_tick_ms": controller_tick_ms(work / name / "logs" / "controller.log"),
             "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],
             "failed_cycles": loop["failed"], "fallbacks": len(loop["fallbacks"]),
             "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
@@ -128,19 +140,22 @@ def _pct(a: int, b: int) -> str:
 
 def table(rows: list[dict], offline: dict) -> str:
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
-             "window walked | fell | CoM RMS | worst landing | real-time factor | offline on time |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "window walked | fell | CoM RMS | worst landing | real-time factor | controller tick (publishing) | "
+             "offline on time |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["case"] == "stand":
             lines.append(f"| stand (sim + controller) | - | synchronized | {r['exit']} | - | - | - | - | - | - | - | - | "
-                         f"{r['real_time_factor']:.2f} | - |")
+                         f"{r['real_time_factor']:.2f} | - | - |")
             continue
         on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
+        tick, publish = r.get("controller_tick_ms", (float("nan"), float("nan")))
+        tick_text = "-" if tick != tick else f"{tick:.2f} ms" + ("" if publish != publish else f" ({publish:.2f} ms)")
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
             f"{'yes' if crossed(r) else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
-            f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {_pct(on, n)} |")
+            f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} |")
     return "\n".join(lines)
 
 

@@ -35,6 +35,7 @@ SECTIONS = {
     "soak-sim": ("Soak with the simulator: one closed-loop graph, many episodes", BENCHMARK_DIR / "soak_sim.md"),
     "bags": ("Bag tools against bag size (bag info, bag play)", BENCHMARK_DIR / "bags.md"),
     "oracle": ("Oracle inference time per cycle", BENCHMARK_DIR / "oracle.md"),
+    "controller": ("Controller tick in one process", BENCHMARK_DIR / "controller.md"),
 }
 
 
