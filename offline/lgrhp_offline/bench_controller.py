@@ -13,14 +13,13 @@ Results: ``benchmarks/controller.{md,json}``. The tick in the running graph (wit
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from lgrhp_offline.paths import BENCHMARK_DIR
-from lgrhp_offline.results import publish
+from lgrhp_offline.results import write_table
 
 
 def python_loop_s() -> float:
@@ -125,11 +124,6 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['p99_ms']:.3f} ms | {r['pinocchio_ms']:.3f} ms | {r['assembly_ms']:.3f} ms | {r['solve_ms']:.3f} ms | "
               f"{r['rest_ms']:.3f} ms |" for r in rows]
     table = "\n".join(lines)
-    print(table)
     command = "./lgrhp bench controller " + " ".join(argv or [])
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "controller.md").write_text(table + "\n")
-    (args.out / "controller.json").write_text(json.dumps({"command": command, "python_loop_s": loop_s, "rows": rows},
-                                                         indent=1) + "\n")
-    publish("controller", table, command, args.out)
+    write_table("controller", "controller", table, command, args.out, {"python_loop_s": loop_s, "rows": rows})
     return 0

@@ -9,13 +9,12 @@ median, 90th and 99th percentile and the maximum per family. Results: ``benchmar
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 
 from lgrhp_offline.paths import BENCHMARK_DIR
-from lgrhp_offline.results import publish
+from lgrhp_offline.results import write_table
 
 
 def starts_of(family: str, data_dir, limit: int):
@@ -71,10 +70,5 @@ def main(argv: list[str] | None = None) -> int:
     lines += [f"| {r['family']} | {r['calls']} | {r['median_ms']:.3f} ms | {r['p90_ms']:.3f} ms | {r['p99_ms']:.3f} ms | "
               f"{r['max_ms']:.3f} ms |" for r in rows]
     table = "\n".join(lines)
-    print(table)
-    command = "./lgrhp bench oracle " + " ".join(argv or [])
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "oracle.md").write_text(table + "\n")
-    (args.out / "oracle.json").write_text(json.dumps({"command": command, "rows": rows}, indent=1) + "\n")
-    publish("oracle", table, command, args.out)
+    write_table("oracle", "oracle", table, "./lgrhp bench oracle " + " ".join(argv or []), args.out, {"rows": rows})
     return 0
