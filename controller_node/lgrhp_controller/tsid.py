@@ -20,6 +20,7 @@ each keeps its dimensions and warm start.
 """
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 
@@ -45,6 +46,16 @@ class ControlOutput:
     ang_mom_w: np.ndarray
     sole_pos_w: dict
     qp_status: str
+
+
+def _status_names() -> dict:
+    """{ProxSuite solver status: its name} (a dict lookup per tick instead of an enum's str)."""
+    import proxsuite
+
+    return {value: name for name, value in proxsuite.proxqp.QPSolverOutput.__members__.items()}
+
+
+_STATUS_NAMES = _status_names()
 
 
 class QpInfeasible(RuntimeError):
@@ -166,18 +177,21 @@ class WholeBodyController:
         else:
             qp.update(h, g, eq_a, eq_b, c_in, l_in, u_in)
         qp.solve()
-        status = str(qp.results.info.status).split(".")[-1]
-        if "SOLVED" not in status or not np.all(np.isfinite(qp.results.x)):
+        status, solved = self._status(qp)
+        if not solved:
             # the warm-started update can end in a false infeasibility report on problems a
             # fresh solve handles (seen at contact switches): start this mode's solver over
             qp = self._qps[key][0] = self._new_qp(h.shape[0], eq_a.shape[0], c_in.shape[0])
             qp.init(h, g, eq_a, eq_b, c_in, l_in, u_in)
             qp.solve()
-            status = str(qp.results.info.status).split(".")[-1]
-        x = qp.results.x
-        if "SOLVED" not in status or not np.all(np.isfinite(x)):
-            return None, status
-        return x.copy(), status
+            status, solved = self._status(qp)
+        return (qp.results.x.copy() if solved else None), status
+
+    @staticmethod
+    def _status(qp) -> tuple[str, bool]:
+        """(ProxSuite's status name, solved with a finite solution)."""
+        status = _STATUS_NAMES.get(qp.results.info.status) or str(qp.results.info.status).split(".")[-1]
+        return status, "SOLVED" in status and math.isfinite(float(qp.results.x.sum()))
 
     def centroidal_state(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """x = [c, c_dot, L] (9,) of the FULL model at (q (nq,), v (nv,)): CoM, its velocity and
