@@ -186,14 +186,25 @@ def compile_library(source: Path, library: Path) -> None:
 
 
 def compiled(function: ca.Function, log=None) -> ca.Function:
-    """``function`` built as C into the cache (once per generated code) and loaded from there."""
+    """``function`` built as C into the cache (once per generated code) and loaded from there; a
+    cached library that does not load (damaged outside this code, which writes it whole) is set
+    aside as ``*.broken`` and built again."""
     with tempfile.TemporaryDirectory() as tmp:
         source, library = generate(function, Path(tmp))
-        if not library.exists():
-            if log:
-                log(f"compiling the QP function {function.name()} (once, ~15 s) into {library}")
-            compile_library(source, library)
-    return ca.external(function.name(), str(library))
+        for attempt in range(2):
+            if not library.exists():
+                if log:
+                    log(f"compiling the QP function {function.name()} (once, ~15 s) into {library}")
+                compile_library(source, library)
+            try:
+                return ca.external(function.name(), str(library))
+            except RuntimeError as exc:
+                if attempt:
+                    raise CompileError(f"the built {library} does not load: {exc}") from exc
+                broken = library.with_suffix(".broken")
+                os.replace(library, broken)
+                if log:
+                    log(f"the cached QP function {library} does not load; set aside as {broken.name}, building it again")
 
 
 class QpFunction:

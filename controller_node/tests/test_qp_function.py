@@ -4,6 +4,9 @@ interpreted one (the QP's solution is checked against the rigid-body dynamics in
 test_controller.py)."""
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -99,3 +102,20 @@ def test_no_compiler_falls_back_to_the_interpreted_function(wbc, tmp_path, monke
     assert not list(tmp_path.rglob("*.so")) and not list(tmp_path.rglob("*.part"))
     with pytest.raises(ValueError, match="qp_function"):
         qp_function.QpFunction(wbc, (LEFT,), "jit")
+
+
+def test_a_damaged_cached_library_is_set_aside(wbc, tmp_path, monkeypatch):
+    """A cached library that does not load is moved to *.broken and built again (here no compiler
+    is found, so the function then runs interpreted; nothing damaged is loaded)."""
+    monkeypatch.setenv("LGRHP_CACHE_DIR", str(tmp_path))
+    function, _ = qp_function.build(wbc, (RIGHT,))
+    with tempfile.TemporaryDirectory() as tmp:
+        _, library = qp_function.generate(function, Path(tmp))
+    library.parent.mkdir(parents=True)
+    library.write_bytes(b"\x7fELF truncated")
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    lines = []
+    qp = qp_function.QpFunction(wbc, (RIGHT,), "compiled", log=lines.append)
+    assert qp.mode == "interpreted"
+    assert library.with_suffix(".broken").read_bytes() == b"\x7fELF truncated" and not library.exists()
+    assert any("does not load" in line for line in lines) and any("no C compiler" in line for line in lines)
