@@ -57,9 +57,10 @@ def input_shapes(nv: int, stance: tuple) -> dict:
     for foot in (LEFT, RIGHT):
         shapes.update({f"sole_{foot}_jac": (6, nv), f"sole_{foot}_drift": (6,), f"sole_{foot}_vel": (6,)})
         if foot in stance:
-            shapes.update({f"sole_rot_{foot}": (3, 3), f"corner_forces_{foot}": (12,), f"max_normal_force_{foot}": (1,)})
+            shapes.update({f"sole_{foot}_rot": (3, 3), f"sole_{foot}_corner_forces": (12,),
+                           f"sole_{foot}_max_normal_force": (1,)})
         else:
-            shapes.update({f"swing_pose_error_{foot}": (6,), f"swing_vel_ref_{foot}": (6,), f"swing_acc_ref_{foot}": (6,)})
+            shapes.update({f"swing_{foot}_pose_error": (6,), f"swing_{foot}_vel_ref": (6,), f"swing_{foot}_acc_ref": (6,)})
     return shapes
 
 
@@ -133,16 +134,16 @@ def build(wbc, stance: tuple) -> tuple[ca.Function, dict]:
         sole_terms = (frame(wbc.sole_ids[foot], sym[f"sole_{foot}_jac"]), sym[f"sole_{foot}_drift"],
                       sym[f"sole_{foot}_vel"])
         if foot not in stance:
-            tasks.swing_foot(qp, sym[f"swing_pose_error_{foot}"], sym[f"swing_vel_ref_{foot}"],
-                             sym[f"swing_acc_ref_{foot}"], sole_terms, kp, w)
+            tasks.swing_foot(qp, sym[f"swing_{foot}_pose_error"], sym[f"swing_{foot}_vel_ref"],
+                             sym[f"swing_{foot}_acc_ref"], sole_terms, kp, w)
             continue
         i = stance.index(foot)
-        rot = sym[f"sole_rot_{foot}"]
+        rot = sym[f"sole_{foot}_rot"]
         constraints.rigid_contact(qp, i, sole_terms, kp["contact_kp"])
         constraints.corner_jacobians(qp, i, wbc.corners_sole, rot, sole_terms[0])
         constraints.friction_cones(qp, i, rot, params["friction_coefficient"], params["min_normal_force_n"],
-                                   sym[f"max_normal_force_{foot}"])
-        tasks.force_reference(qp, i, sym[f"corner_forces_{foot}"], w)
+                                   sym[f"sole_{foot}_max_normal_force"])
+        tasks.force_reference(qp, i, sym[f"sole_{foot}_corner_forces"], w)
     qp.add_tasks()
     constraints.floating_base_dynamics(qp, mass_matrix, s.nle)
     constraints.torque_limits(qp, mass_matrix, s.nle, wbc.tau_max_qp)

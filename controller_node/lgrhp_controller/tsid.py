@@ -247,15 +247,15 @@ class WholeBodyController:
             foot_ref, placement = ref.feet[foot], soles[foot]
             self._frame_terms(self.sole_ids[foot], inputs, f"sole_{foot}")
             if foot_ref.in_contact:
-                inputs[f"sole_rot_{foot}"][...] = placement.rotation
-                inputs[f"corner_forces_{foot}"][...] = foot_ref.corner_forces_w.reshape(12)
-                inputs[f"max_normal_force_{foot}"][0] = foot_ref.max_normal_force_n
+                inputs[f"sole_{foot}_rot"][...] = placement.rotation
+                inputs[f"sole_{foot}_corner_forces"][...] = foot_ref.corner_forces_w.reshape(12)
+                inputs[f"sole_{foot}_max_normal_force"][0] = foot_ref.max_normal_force_n
             else:
-                error = inputs[f"swing_pose_error_{foot}"]
+                error = inputs[f"swing_{foot}_pose_error"]
                 error[:3] = foot_ref.pos_w - placement.translation
                 error[3:] = pin.log3(foot_ref.rot_w @ placement.rotation.T)
-                inputs[f"swing_vel_ref_{foot}"][...] = foot_ref.vel_w
-                inputs[f"swing_acc_ref_{foot}"][...] = foot_ref.acc_w
+                inputs[f"swing_{foot}_vel_ref"][...] = foot_ref.vel_w
+                inputs[f"swing_{foot}_acc_ref"][...] = foot_ref.acc_w
         qp = function()
 
         x, status = self._solve(stance, *(qp[name] for name in qp_function.OUTPUTS))
