@@ -47,7 +47,7 @@ mkdir -p "$root/build"
 step "generating the MuJoCo Talos model"
 "$venv/bin/python" -P -m lgrhp_sim.mujoco_model >&2
 step "compiling the controller's QP functions (CasADi code generation, C compiler)"
-"$venv/bin/python" -P -m lgrhp_controller.qp_function \
+"$venv/bin/python" -P -m lgrhp_controller.build_qp_functions \
   || echo "lgrhp setup: no compiled QP functions; the controller runs them interpreted (slower)" >&2
 "${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"

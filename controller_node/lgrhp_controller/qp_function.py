@@ -16,14 +16,13 @@ Inputs (world frame, the QP model's joints, see :func:`input_shapes`): Pinocchio
 with Pinocchio), the reference, and the config's gains and weights (``params``, so a changed
 gain needs no new build). Outputs: H, g, A, b, C, l, u of :mod:`lgrhp_controller.qp_terms`.
 
-``python -m lgrhp_controller.qp_function`` builds the cache (what ``./lgrhp setup`` runs).
+``python -m lgrhp_controller.build_qp_functions`` builds the cache (what ``./lgrhp setup`` runs).
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 from types import SimpleNamespace
@@ -242,25 +241,3 @@ class QpFunction:
         self._evaluate()
         return self.outputs
 
-
-def main() -> None:
-    """Build the compiled QP functions of the three contact modes into the cache, in parallel."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from lgrhp_controller.tsid import WholeBodyController
-
-    wbc = WholeBodyController()
-    with tempfile.TemporaryDirectory() as tmp:
-        builds = [generate(build(wbc, stance)[0], Path(tmp)) for stance in CONTACT_MODES]
-        todo = [(source, library) for source, library in builds if not library.exists()]
-        try:
-            with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:
-                list(pool.map(lambda job: compile_library(*job), todo))
-        except CompileError as exc:
-            print(f"lgrhp_controller: {exc}; the controller's QP functions will run interpreted", file=sys.stderr)
-            sys.exit(1)
-    print(f"QP functions of {len(CONTACT_MODES)} contact modes in {cache_dir()} ({len(todo)} built)", file=sys.stderr)
-
-
-if __name__ == "__main__":
-    main()
