@@ -70,10 +70,15 @@ class QpTerms:
         self.h[:nv, :nv] += jac.T @ weighted
         self.g[:nv] -= weighted.T @ ca.vertcat(*self.task_targets)
 
-    def contact_rows(self) -> slice:
-        """The rows of C that keep the forces in their cones (all but the torque limits)."""
-        return slice(0, FOOT_FORCE_ROWS * len(self.stance))
-
     def torque_rows(self) -> slice:
-        """The rows of C that bound the joint torques: tau = C[rows] x + h_j."""
-        return slice(FOOT_FORCE_ROWS * len(self.stance), None)
+        return torque_rows(len(self.stance))
+
+
+def contact_rows(num_stance_feet: int) -> slice:
+    """The rows of C that keep the forces in their cones (all but the torque limits)."""
+    return slice(0, FOOT_FORCE_ROWS * num_stance_feet)
+
+
+def torque_rows(num_stance_feet: int) -> slice:
+    """The rows of C that bound the joint torques: tau = C[rows] x + h_j."""
+    return slice(FOOT_FORCE_ROWS * num_stance_feet, None)

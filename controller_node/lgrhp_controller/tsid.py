@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lgrhp_controller import qp_function
-from lgrhp_controller.qp_terms import FOOT_FORCE_ROWS
+from lgrhp_controller.qp_terms import contact_rows, torque_rows
 from lgrhp_controller.reference import CentroidalReference
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
@@ -190,7 +190,7 @@ class WholeBodyController:
     @staticmethod
     def _status(qp) -> tuple[str, bool]:
         """(ProxSuite's status name, solved with a finite solution)."""
-        status = _STATUS_NAMES.get(qp.results.info.status) or str(qp.results.info.status).split(".")[-1]
+        status = _STATUS_NAMES[qp.results.info.status]
         return status, "SOLVED" in status and math.isfinite(float(qp.results.x.sum()))
 
     def centroidal_state(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -262,14 +262,14 @@ class WholeBodyController:
         if x is None:
             # No torques within the limits keep the stance feet flat with forces in their cones:
             # solve without the torque rows (the torques are clipped below) rather than give up.
-            rows = slice(0, FOOT_FORCE_ROWS * len(stance))
+            rows = contact_rows(len(stance))
             x, status = self._solve(stance + ("relaxed",), qp["h"], qp["g"], qp["eq_a"], qp["eq_b"], qp["c_in"][rows],
                                     qp["l_in"][rows], qp["u_in"][rows])
             if x is None:
                 raise QpInfeasible(f"inverse-dynamics QP: {status} (also without torque limits)")
             status += "_WITHOUT_TORQUE_LIMITS"
         # the actuated rows of the dynamics: tau = M_j dv + h_j - Jc_j^T f, the torque limits' rows
-        tau = qp["c_in"][FOOT_FORCE_ROWS * len(stance):] @ x + d.nle[6:]
+        tau = qp["c_in"][torque_rows(len(stance))] @ x + d.nle[6:]
         return self._output(stance, x, tau, q_full, com, d.Ag[3:6] @ v, soles, status)
 
     def _qp_function(self, stance: tuple) -> qp_function.QpFunction:

@@ -125,5 +125,5 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['rest_ms']:.3f} ms |" for r in rows]
     table = "\n".join(lines)
     command = "./lgrhp bench controller " + " ".join(argv or [])
-    write_table("controller", "controller", table, command, args.out, {"python_loop_s": loop_s, "rows": rows})
+    write_table("controller", table, command, args.out, {"python_loop_s": loop_s, "rows": rows})
     return 0

@@ -70,5 +70,5 @@ def main(argv: list[str] | None = None) -> int:
     lines += [f"| {r['family']} | {r['calls']} | {r['median_ms']:.3f} ms | {r['p90_ms']:.3f} ms | {r['p99_ms']:.3f} ms | "
               f"{r['max_ms']:.3f} ms |" for r in rows]
     table = "\n".join(lines)
-    write_table("oracle", "oracle", table, "./lgrhp bench oracle " + " ".join(argv or []), args.out, {"rows": rows})
+    write_table("oracle", table, "./lgrhp bench oracle " + " ".join(argv or []), args.out, {"rows": rows})
     return 0

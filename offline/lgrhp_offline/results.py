@@ -97,15 +97,17 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def write_table(name: str, file_stem: str, table: str, command: str, out_dir: Path, data: dict) -> None:
-    """Print a benchmark's table, write it to ``<out_dir>/<file_stem>.md`` and ``data`` (with the
-    command) to ``.json``, and update its section of docs/results.md (see :func:`publish`)."""
+def write_table(name: str, table: str, command: str, out_dir: Path, data: dict) -> None:
+    """Print a benchmark's table, write it to ``<out_dir>/<stem>.md`` (the section's table file's
+    name) and ``data`` (with the command) to ``<stem>.json``, and update its section of
+    docs/results.md (see :func:`publish`)."""
     import json
 
+    stem = SECTIONS[name][1].stem
     print(table)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / f"{file_stem}.md").write_text(table + "\n")
-    (out_dir / f"{file_stem}.json").write_text(json.dumps({"command": command, **data}, indent=1) + "\n")
+    (out_dir / f"{stem}.md").write_text(table + "\n")
+    (out_dir / f"{stem}.json").write_text(json.dumps({"command": command, **data}, indent=1) + "\n")
     publish(name, table, command, out_dir)
 
 
