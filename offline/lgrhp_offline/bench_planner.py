@@ -98,11 +98,15 @@ def _solver_child(queue, name: str, plugin: str, options: dict, cycles: int) -> 
     from lgrhp_planner.to import lgrhp
 
     terrain = generate_terrain("CS1", 0)
-    to = lgrhp().build()
+    to = lgrhp(solver="ipopt").build()
     provider = perfect_objective_provider(terrain, 3)
-    nlp = {"x": to._x_sym, "p": to._p_sym, "g": to._g_sym, "f": to._f_sym}
     try:
-        solver = ca.nlpsol("candidate", plugin, nlp, options)
+        if plugin == STAGE_ORDERED_FATROP:  # the formulation's own fatrop path (lgrhp_planner.to.stages)
+            candidate = lgrhp(solver="fatrop").build()
+            solve = _formulation_solve(candidate)
+        else:
+            nlp = {"x": to._x_sym, "p": to._p_sym, "g": to._g_sym, "f": to._f_sym}
+            solve = _raw_solve(to, ca.nlpsol("candidate", plugin, nlp, options))
     except Exception as exc:  # noqa: BLE001 - a solver that cannot take this NLP is a result
         queue.put({"solver": name, "error": str(exc).splitlines()[-1][:160]})
         return
@@ -114,24 +118,43 @@ def _solver_child(queue, name: str, plugin: str, options: dict, cycles: int) -> 
         obj, _ = provider(start)
         loop = RhpLoop(to.form, objective_provider=lambda s: (obj, 0.0), compiled=to)
         prob = loop.problem(terrain, start, obj)
-        bounds = to.duration_bounds(prob, 0.6)
-        lbx, ubx = to.lbx.copy(), to.ubx.copy()
-        sl = to.builder.variables["T"].slice
-        lbx[sl], ubx[sl] = bounds[:, 0], bounds[:, 1]
-        x0 = np.clip(to.nominal_guess(prob, bounds), lbx, ubx)
-        t0 = time.perf_counter()
         try:
-            sol = solver(x0=x0, p=to.parameters(prob), lbx=lbx, ubx=ubx, lbg=to.lbg, ubg=to.ubg)
-            stats = solver.stats()
-            queue.put({"solver": name, "cycle": cycle, "time_s": time.perf_counter() - t0,
-                       "status": str(stats.get("return_status")), "success": bool(stats.get("success")),
-                       "iterations": int(stats.get("iter_count", -1)), "cost": float(sol["f"])})
+            queue.put({"solver": name, "cycle": cycle, **solve(prob)})
         except Exception as exc:  # noqa: BLE001
             queue.put({"solver": name, "cycle": cycle, "error": str(exc).splitlines()[-1][:160]})
         _, truth = truth_loop.run_cycle(terrain, start, None)
         start = RhpLoop.next_start(start, truth.plan)
     queue.put({"solver": name, "done": True})
 
+
+def _raw_solve(to, solver):
+    """A candidate CasADi solver on the LG-RHP NLP, from the nominal guess (cold start)."""
+    def solve(prob) -> dict:
+        bounds = to.duration_bounds(prob, 0.6)
+        lbx, ubx = to.lbx.copy(), to.ubx.copy()
+        sl = to.builder.variables["T"].slice
+        lbx[sl], ubx[sl] = bounds[:, 0], bounds[:, 1]
+        x0 = np.clip(to.nominal_guess(prob, bounds), lbx, ubx)
+        t0 = time.perf_counter()
+        sol = solver(x0=x0, p=to.parameters(prob), lbx=lbx, ubx=ubx, lbg=to.lbg, ubg=to.ubg)
+        stats = solver.stats()
+        return {"time_s": time.perf_counter() - t0, "status": str(stats.get("return_status")),
+                "success": bool(stats.get("success")), "iterations": int(stats.get("iter_count", -1)),
+                "cost": float(sol["f"])}
+    return solve
+
+
+def _formulation_solve(to):
+    """A formulation's own solve (``CompiledTO.solve``), from the same nominal guess."""
+    def solve(prob) -> dict:
+        r = to.solve(prob, 0.6)
+        return {"time_s": r.solve_time_s, "status": r.solver_status, "success": r.converged,
+                "iterations": r.iterations, "cost": r.cost}
+    return solve
+
+
+#: the candidate that solves the NLP in stage order through the formulation (planner.solver: fatrop)
+STAGE_ORDERED_FATROP = "fatrop, stage order"
 
 SOLVERS = {
     "ipopt/mumps (AMD ordering)": ("ipopt", {"print_time": False,
@@ -145,7 +168,9 @@ SOLVERS = {
                                      "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False}}),
     "sqpmethod/osqp": ("sqpmethod", {"print_time": False, "print_header": False, "print_iteration": False, "qpsol": "osqp",
                                      "qpsol_options": {"osqp": {"verbose": False}, "error_on_fail": False}}),
-    "fatrop": ("fatrop", {"print_time": False, "structure_detection": "auto", "fatrop": {"print_level": 0}}),
+    "fatrop (structure detection auto)": ("fatrop", {"print_time": False, "structure_detection": "auto",
+                                                     "fatrop": {"print_level": 0}}),
+    "fatrop (stage order, explicit structure)": (STAGE_ORDERED_FATROP, {}),
 }
 
 

@@ -51,7 +51,14 @@ planner:
   local_objective_weight: 1.0e4
   goal_weight: 1.0
   lgrhp_eps: {CS1: 0.6, CS2: 0.15, CS2-any: 0.15, flat: 0.6, custom: 0.6}
+  # ipopt, or fatrop (the same NLP in stage order, solved by a structure-exploiting interior
+  # point; ./lgrhp bench planner's solver table: it needs more iterations on these TOs and does
+  # not stop at a cycle's deadline, see docs/components.md)
   solver: ipopt
+  fatrop:
+    tol: 1.0e-6
+    max_iter: 3000
+    lgrhp_max_iter: 200
   ipopt:
     linear_solver: mumps
     mumps_pivot_order: 0               # AMD: about 1.7x faster than the default ordering on these KKT systems

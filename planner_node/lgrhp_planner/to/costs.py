@@ -9,12 +9,10 @@ from lgrhp_planner.to.schedule import Schedule
 
 
 def running_cost(b: NlpBuilder, sch: Schedule, x, T, accelerations: list) -> None:
-    """sum_q tau_q sum_k (|c_ddot_k|^2 + |L_k|^2)."""
-    total = 0
+    """sum_q tau_q sum_k (|c_ddot_k|^2 + |L_k|^2), one term per interval."""
     for k, acc in enumerate(accelerations):
         tau = T[sch.phase_of_interval(k)] / sch.knots_per_phase
-        total += tau * (ca.sumsqr(acc) + ca.sumsqr(x[6:9, k]))
-    b.add_cost("running", total)
+        b.add_cost("running", tau * (ca.sumsqr(acc) + ca.sumsqr(x[6:9, k])))
 
 
 def goal_terminal_cost(b: NlpBuilder, x, goal_state, weight: float) -> None:

@@ -26,13 +26,16 @@ from lgrhp_planner.to.deadline import STOPPED_STATUS, DeadlineCallback
 from lgrhp_planner.to.nlp import NlpBuilder
 from lgrhp_planner.to.problem import CycleProblem
 from lgrhp_planner.to.schedule import Schedule
+from lgrhp_planner.to.stages import stage_ordered
 
 CONVERGED_STATUSES = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 
 @dataclass(frozen=True)
 class Formulation:
-    """``num_steps`` planned steps; ``terminal`` 'goal' (baseline) or 'local_objective' (LG-RHP)."""
+    """``num_steps`` planned steps; ``terminal`` 'goal' (baseline) or 'local_objective' (LG-RHP);
+    ``solver`` 'ipopt' (with ``linear_solver``) or 'fatrop' (the NLP in stage order,
+    :mod:`.stages`); the factories below take it from the config's ``planner.solver``."""
 
     num_steps: int
     terminal: str
@@ -58,11 +61,13 @@ _BUILT: dict = {}
 
 def baseline(prediction_steps: int, **kw) -> Formulation:
     """The executed step plus ``prediction_steps`` steps of prediction horizon, goal terminal cost."""
+    kw.setdefault("solver", str(load_config()["planner"]["solver"]))
     return Formulation(1 + prediction_steps, "goal", **kw)
 
 
 def lgrhp(**kw) -> Formulation:
     """One step, terminal cost toward the oracle's local objective."""
+    kw.setdefault("solver", str(load_config()["planner"]["solver"]))
     return Formulation(1, "local_objective", **kw)
 
 
@@ -155,16 +160,15 @@ class CompiledTO:
         self.lbx, self.ubx, self.lbg, self.ubg = b.bounds()
         self._x_sym, self._p_sym, self._g_sym, self._f_sym = xv, pv, gv, fv
         self.forces_keys = list(forces)
-        self.solver = self._make_solver(xv, pv, gv, fv)
+        self.deadline = DeadlineCallback(xv.numel(), gv.numel())
+        # fatrop solves the same NLP in stage order; every other method sees the builder's order
+        self.stages = stage_ordered(b, sch) if self.form.solver == "fatrop" else None
+        nlp = self.stages.nlp if self.stages else {"x": xv, "p": pv, "g": gv, "f": fv}
+        self.solver = solver_options.make_solver(self.form, nlp, self.cfg, self.deadline, self.stages)
         # planner.ipopt.dual_warm_start: a warm-started cycle also reuses the multipliers
-        self.warm_solver = (self._make_solver(xv, pv, gv, fv, warm=True)
-                            if bool(self.cfg["ipopt"].get("dual_warm_start", False)) else None)
-
-    def _make_solver(self, xv, pv, gv, fv, warm: bool = False):
-        if getattr(self, "deadline", None) is None:  # one deadline for both solvers
-            self.deadline = DeadlineCallback(xv.numel(), gv.numel())
-        return solver_options.make_solver(self.form, {"x": xv, "p": pv, "g": gv, "f": fv}, self.cfg["ipopt"], self.deadline,
-                                          warm=warm)
+        self.warm_solver = (solver_options.make_solver(self.form, nlp, self.cfg, self.deadline, warm=True)
+                            if self.form.solver == "ipopt" and bool(self.cfg["ipopt"].get("dual_warm_start", False))
+                            else None)
 
     @property
     def num_variables(self) -> int:
@@ -203,15 +207,16 @@ class CompiledTO:
         t0 = time.perf_counter()
         self.deadline.deadline = t0 + wall_limit_s if wall_limit_s is not None else float("inf")
         try:
-            sol = solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, **duals)
+            sol = self._call(solver, x_init, params, lbx, ubx, duals)
         finally:
             self.deadline.deadline = float("inf")
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
+        if self.form.solver == "fatrop":  # fatrop's status is a number, 0 when it converged
+            status = "Solve_Succeeded" if stats.get("success", False) else f"fatrop_return_flag_{status}"
         converged = bool(stats.get("success", False)) and status in CONVERGED_STATUSES
-        raw = {"x": np.array(sol["x"]).ravel(), "p": params, "lam_g": np.array(sol["lam_g"]).ravel(),
-               "lam_x": np.array(sol["lam_x"]).ravel()}
+        raw = {"x": sol["x"], "p": params, "lam_g": sol["lam_g"], "lam_x": sol["lam_x"]}
         result = SolveResult(plan=None, converged=converged, solver_status=status,
                              iterations=int(stats.get("iter_count", -1)), cost=float(sol["f"]),
                              solve_time_s=elapsed, raw=raw, stopped_at_deadline=status == STOPPED_STATUS)
@@ -222,6 +227,18 @@ class CompiledTO:
         else:
             result.message = f"{self.form.solver} returned {status}"
         return result
+
+    def _call(self, solver, x_init, params, lbx, ubx, duals: dict) -> dict:
+        """One solver call on vectors in the builder's order; the solution in the builder's order."""
+        if self.stages is None:
+            sol = solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, **duals)
+            return {k: np.array(sol[k]).ravel() for k in ("x", "lam_x", "lam_g")} | {"f": float(sol["f"])}
+        st = self.stages
+        lbg, ubg = st.constraint_bounds(self.lbg, self.ubg)
+        sol = solver(x0=st.to_stage_order(x_init), p=params, lbx=st.to_stage_order(lbx), ubx=st.to_stage_order(ubx),
+                     lbg=lbg, ubg=ubg)
+        return {"x": st.from_stage_order(np.array(sol["x"])), "lam_x": st.from_stage_order(np.array(sol["lam_x"])),
+                "lam_g": st.multipliers_from_stage_order(np.array(sol["lam_g"])), "f": float(sol["f"])}
 
     def extract_plan(self, xv: np.ndarray, problem: CycleProblem, cost: float) -> Plan:
         return extract.extract_plan(self, xv, problem, cost)

@@ -31,6 +31,7 @@ class NlpBuilder:
     lbg: list = field(default_factory=list)
     ubg: list = field(default_factory=list)
     costs: dict = field(default_factory=dict)
+    cost_terms: dict = field(default_factory=dict)  # the addends of each cost, as added
     variables: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
     constraints: dict = field(default_factory=dict)
@@ -71,7 +72,10 @@ class NlpBuilder:
         self._ng += n
 
     def add_cost(self, name: str, expr: ca.SX) -> None:
+        """Add ``expr`` to the cost ``name``. Adding a cost term by term (one per interval)
+        keeps it separable by stage (:mod:`lgrhp_planner.to.stages`)."""
         self.costs[name] = self.costs.get(name, 0) + expr
+        self.cost_terms.setdefault(name, []).append(expr)
 
     @property
     def num_variables(self) -> int:

@@ -1,4 +1,5 @@
-"""The NLP solver of a formulation and its options (the config's ``planner.ipopt``)."""
+"""The NLP solver of a formulation and its options (the config's ``planner.ipopt`` and
+``planner.fatrop``)."""
 from __future__ import annotations
 
 import casadi as ca
@@ -34,12 +35,31 @@ def warm_start_options(ipopt_cfg: dict) -> dict:
             "warm_start_mult_bound_push": push, "mu_init": float(ipopt_cfg["warm_start_mu_init"])}
 
 
-def make_solver(form, nlp: dict, ipopt_cfg: dict, iteration_callback, warm: bool = False):
+def fatrop_options(form, fatrop_cfg: dict, stages) -> dict:
+    """Fatrop through CasADi on the stage-ordered NLP (``stages``, :mod:`.stages`), its structure
+    given explicitly. Fatrop does not call CasADi's ``iteration_callback``: the cycle's deadline
+    is checked only once the solve returns, so its iteration cap is what bounds a solve."""
+    fc = fatrop_cfg
+    return {
+        "print_time": False,
+        "structure_detection": "manual", "N": stages.horizon, "nx": stages.nx, "nu": stages.nu, "ng": stages.ng,
+        "fatrop": {"print_level": 0, "tol": float(fc["tol"]),
+                   "max_iter": int(fc["lgrhp_max_iter"] if form.terminal == "local_objective" else fc["max_iter"])},
+    }
+
+
+def make_solver(form, nlp: dict, planner_cfg: dict, iteration_callback, stages=None, warm: bool = False):
     """``nlp`` = {"x", "p", "g", "f"} (CasADi symbols) compiled into the formulation's solver;
-    ``warm``: the variant that takes multipliers (``lam_x0``, ``lam_g0``) as well."""
+    ``warm``: the variant that takes multipliers (``lam_x0``, ``lam_g0``) as well (Ipopt only);
+    ``stages``: the stage-ordered NLP's structure (fatrop only)."""
     if form.solver == "ipopt":
+        ipopt_cfg = planner_cfg["ipopt"]
         options = ipopt_options(form, ipopt_cfg, iteration_callback)
         if warm:
             options["ipopt"].update(warm_start_options(ipopt_cfg))
         return ca.nlpsol(f"to_{form.name}{'_warm' if warm else ''}", "ipopt", nlp, options)
-    raise ValueError(f"unknown solver {form.solver!r}")
+    if form.solver == "fatrop":
+        if stages is None:
+            raise ValueError("fatrop needs the NLP in stage order (lgrhp_planner.to.stages)")
+        return ca.nlpsol(f"to_{form.name}_fatrop", "fatrop", nlp, fatrop_options(form, planner_cfg["fatrop"], stages))
+    raise ValueError(f"unknown solver {form.solver!r} (planner.solver: ipopt or fatrop)")
