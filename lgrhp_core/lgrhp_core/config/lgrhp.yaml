@@ -63,6 +63,12 @@ planner:
     linear_solver: mumps
     mumps_pivot_order: 0               # AMD: about 1.7x faster than the default ordering on these KKT systems
     tol: 1.0e-6
+    # none: Ipopt's default gradient-based scaling, fixed from the first iterate's gradients, cost
+    # the baseline more iterations (./lgrhp bench planner against benchmarks/gradient_scaling/,
+    # same day: 1-step PH median 42 -> 37 on CS1, 43 -> 38 on CS2-any; 2-step 50 -> 48, 54 -> 50;
+    # LG-RHP 17-20 either way); the data sets and evaluation tables before 2026-12-17 were made
+    # with gradient-based
+    nlp_scaling_method: none
     max_iter: 3000                     # the baseline's TOs (converged held-out cycles: <= 227 iterations)
     # LG-RHP's one-step TO: its converged held-out cycles took <= 62 iterations (640 cycles); a
     # cycle still unconverged at 200 is FAILED then instead of after the 250-1150 iterations

@@ -20,6 +20,7 @@ def ipopt_options(form, ipopt_cfg: dict, iteration_callback) -> dict:
             "max_iter": int(ic["lgrhp_max_iter"] if form.terminal == "local_objective" else ic["max_iter"]),
             "max_wall_time": float(ic["wall_time_cap_s"]),
             "mu_strategy": "adaptive",
+            "nlp_scaling_method": str(ic["nlp_scaling_method"]),
             **({"mumps_pivot_order": int(ic["mumps_pivot_order"])} if form.linear_solver == "mumps" else {}),
         },
     }
