@@ -126,7 +126,7 @@ class RhpLoop:
         report = CycleReport(
             cycle=start.cycle, method=self.form.name, horizon_steps=self.to.sch.num_steps, swing_foot=start.swing_foot,
             status=status, time_budget_s=start.time_budget_s, oracle_time_s=oracle_time, solve_time_s=solve_time,
-            total_time_s=total, solver=f"{self.form.solver}/{self.form.linear_solver}",
+            total_time_s=total, solver=self.form.solver_name,
             solver_status=result.solver_status if result else "not_solved", iterations=result.iterations if result else 0,
             cost=result.cost if result else float("nan"), message=message,
             start_time_s=start.stamp_s, deadline_s=start.deadline_s)

@@ -83,8 +83,9 @@ def test_fatrop_plans_a_cycle_that_satisfies_every_constraint(fatrop_to, lgrhp_t
     objective, _ = perfect_objective_provider(terrain, 3)(start)
     loop = RhpLoop(fatrop_to.form, objective_provider=lambda s: (objective, 0.0), compiled=fatrop_to)
     problem = loop.problem(terrain, start, objective)
-    result = fatrop_to.solve(problem, 0.6)
+    report, result = loop.run_cycle(terrain, start, None)
     assert result.converged, result.message
+    assert report.solver == "fatrop" and report.status_name == "ONLINE"
     assert violations(check_plan(result.plan, terrain, fatrop_to.duration_bounds(problem, 0.6))) == {}
     # a local solution of the same NLP as Ipopt's, within a fraction of a percent of its cost
     reference = lgrhp_to.solve(problem, 0.6)

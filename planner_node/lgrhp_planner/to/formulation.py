@@ -43,6 +43,11 @@ class Formulation:
     linear_solver: str = "mumps"
 
     @property
+    def solver_name(self) -> str:
+        """As the cycle reports give it: 'ipopt/mumps', 'fatrop'."""
+        return f"{self.solver}/{self.linear_solver}" if self.solver == "ipopt" else self.solver
+
+    @property
     def name(self) -> str:
         return formulation_id(LGRHP if self.terminal == "local_objective" else BASELINE, self.num_steps - 1)
 

@@ -170,4 +170,4 @@ def stage_ordered(b: NlpBuilder, sch: Schedule) -> StageOrderedNlp:
             k = _row_stage(cols, var_stage, f"a term of the cost {name!r}")
             f += ca.substitute(term, glob_sym, copies[k])
     nlp = {"x": ca.vertcat(*x_parts), "p": p, "g": ca.vertcat(*g_parts), "f": f}
-    return StageOrderedNlp(nlp, x_src, x_first, np.array(g_src, dtype=int), nx, nu + [], ng)
+    return StageOrderedNlp(nlp, x_src, x_first, np.array(g_src, dtype=int), nx, nu, ng)
