@@ -131,9 +131,7 @@ def _raw_solve(to, solver):
     """A candidate CasADi solver on the LG-RHP NLP, from the nominal guess (cold start)."""
     def solve(prob) -> dict:
         bounds = to.duration_bounds(prob, 0.6)
-        lbx, ubx = to.lbx.copy(), to.ubx.copy()
-        sl = to.builder.variables["T"].slice
-        lbx[sl], ubx[sl] = bounds[:, 0], bounds[:, 1]
+        lbx, ubx = to.variable_bounds(bounds)
         x0 = np.clip(to.nominal_guess(prob, bounds), lbx, ubx)
         t0 = time.perf_counter()
         sol = solver(x0=x0, p=to.parameters(prob), lbx=lbx, ubx=ubx, lbg=to.lbg, ubg=to.ubg)

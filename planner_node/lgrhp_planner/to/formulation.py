@@ -168,6 +168,7 @@ class CompiledTO:
         self.deadline = DeadlineCallback(xv.numel(), gv.numel())
         # fatrop solves the same NLP in stage order; every other method sees the builder's order
         self.stages = stage_ordered(b, sch) if self.form.solver == "fatrop" else None
+        self._stage_lbg_ubg = self.stages.constraint_bounds(self.lbg, self.ubg) if self.stages else None
         nlp = self.stages.nlp if self.stages else {"x": xv, "p": pv, "g": gv, "f": fv}
         self.solver = solver_options.make_solver(self.form, nlp, self.cfg, self.deadline, self.stages)
         # planner.ipopt.dual_warm_start: a warm-started cycle also reuses the multipliers
@@ -193,6 +194,13 @@ class CompiledTO:
     def nominal_guess(self, problem: CycleProblem, duration_bounds: np.ndarray) -> np.ndarray:
         return guess.nominal_guess(self, problem, duration_bounds)
 
+    def variable_bounds(self, duration_bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lbx, ubx) of a cycle: the builder's, with the durations boxed to ``duration_bounds``."""
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
+        sl = self.builder.variables["T"].slice
+        lbx[sl], ubx[sl] = duration_bounds[:, 0], duration_bounds[:, 1]
+        return lbx, ubx
+
     def solve(self, problem: CycleProblem, eps: float | None = None, warm_start: SolveResult | None = None,
               surface_ids: dict | None = None, wall_limit_s: float | None = None) -> SolveResult:
         """Solve one cycle. ``wall_limit_s``: stop after this much wall time (the time left to the
@@ -200,9 +208,7 @@ class CompiledTO:
         problem.validate()
         bounds = self.duration_bounds(problem, eps)
         params = self.parameters(problem)
-        lbx, ubx = self.lbx.copy(), self.ubx.copy()
-        sl = self.builder.variables["T"].slice
-        lbx[sl], ubx[sl] = bounds[:, 0], bounds[:, 1]
+        lbx, ubx = self.variable_bounds(bounds)
         warm = warm_start is not None and warm_start.raw is not None and warm_start.converged
         x_init = guess.shifted_guess(self, warm_start, problem) if warm else self.nominal_guess(problem, bounds)
         x_init = np.clip(x_init, lbx, ubx)
@@ -238,8 +244,7 @@ class CompiledTO:
         if self.stages is None:
             sol = solver(x0=x_init, p=params, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, **duals)
             return {k: np.array(sol[k]).ravel() for k in ("x", "lam_x", "lam_g")} | {"f": float(sol["f"])}
-        st = self.stages
-        lbg, ubg = st.constraint_bounds(self.lbg, self.ubg)
+        st, (lbg, ubg) = self.stages, self._stage_lbg_ubg
         sol = solver(x0=st.to_stage_order(x_init), p=params, lbx=st.to_stage_order(lbx), ubx=st.to_stage_order(ubx),
                      lbg=lbg, ubg=ubg)
         return {"x": st.from_stage_order(np.array(sol["x"])), "lam_x": st.from_stage_order(np.array(sol["lam_x"])),

@@ -109,8 +109,7 @@ def stage_ordered(b: NlpBuilder, sch: Schedule) -> StageOrderedNlp:
     x, p, g, _ = b.vectors()
     var_stage, is_control = _variable_stages(b, sch)
     n_stages = sch.num_knots
-    glob = np.concatenate([np.arange(b.variables[n].start, b.variables[n].start + b.variables[n].size)
-                           for n in GLOBAL_SETS])
+    glob = np.concatenate([np.arange(b.num_variables)[b.variables[n].slice] for n in GLOBAL_SETS])
     glob_sym = ca.vertcat(*[x[int(i)] for i in glob])
     copies = [glob_sym] + [ca.SX.sym(f"global_k{k}", len(glob)) for k in range(1, n_stages)]
 
@@ -124,25 +123,18 @@ def stage_ordered(b: NlpBuilder, sch: Schedule) -> StageOrderedNlp:
         nx.append(len(states) + len(glob))
         nu.append(len(controls))
     x_src = np.concatenate(x_src).astype(int)
-    x_first = np.full(b.num_variables, -1, dtype=int)
-    for i in range(len(x_src) - 1, -1, -1):
-        x_first[x_src[i]] = i
+    _, x_first = np.unique(x_src, return_index=True)  # every builder variable's first copy
 
     # rows: which stage, and the gap-closing ones
-    jac = ca.jacobian_sparsity(g, x)
-    colind, row = np.array(jac.colind()), np.array(jac.row())
-    cols_of_row: list[list[int]] = [[] for _ in range(g.numel())]
-    for c in range(x.numel()):
-        for r in row[colind[c]:colind[c + 1]]:
-            cols_of_row[r].append(c)
+    jac_t = ca.jacobian_sparsity(g, x).T  # column r: the variables row r reads
+    colind, col = np.array(jac_t.colind()), np.array(jac_t.row())
     family_of_row = np.empty(g.numel(), dtype=object)
-    for family, blocks in b.constraints.items():
-        for blk in blocks:
-            family_of_row[blk.slice] = family
+    for family in b.constraints:
+        family_of_row[b.family_rows(family)] = family
     gap_rows = {k: [] for k in range(n_stages - 1)}
     path_rows = {k: [] for k in range(n_stages)}
     for r in range(g.numel()):
-        cols = np.array(cols_of_row[r], dtype=int)
+        cols = col[colind[r]:colind[r + 1]]
         if family_of_row[r] == DYNAMICS_FAMILY:  # x_{k+1} - F(x_k, u_k): stage k
             stages = var_stage[cols]
             gap_rows[int(stages[stages >= 0].min())].append(r)
