@@ -95,6 +95,7 @@ class Controller(Node):
         self.last_tracking_t = -1e9
         self.done_since = None
         self.compute_s, self.publish_s, self.ticks = 0.0, 0.0, 0  # wall time summed over the ticks
+        self.cpu_s = 0.0  # the ticks' CPU time (this thread's): wall minus CPU is time the tick waited for a core
         self.waiting_states = []  # synchronized: states held at a step boundary until the planner's verdict
         self.ready = self.expected_cycles == 0
         self.started_wall = time.monotonic()
@@ -236,7 +237,7 @@ class Controller(Node):
         if not self._planner_ready() or not self._read_state(state):
             return
         self.last_state_t = max(self.last_state_t, t)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         wbc = self.wbc
         soles, com = wbc.update_state(self.q, self.v)  # one pass of kinematics for both
         ref = self._reference(t, soles, com)
@@ -255,6 +256,7 @@ class Controller(Node):
         t1 = time.perf_counter()
         self._command(state, tau, dv)
         compute_s = time.perf_counter() - t0  # the whole tick, state in to command out
+        self.cpu_s += time.thread_time() - c0
         self.compute_s += compute_s
         self.publish_s += compute_s - (t1 - t0)
         self.ticks += 1
@@ -338,7 +340,8 @@ class Controller(Node):
             errors = ", ".join(f"{1000 * s.landing_error_m:.1f}" for s in sched.steps)
             line = (f"walked {len(sched.steps)} of {sched.expected_cycles} steps; landing errors [mm]: {errors}; "
                     f"controller {1000 * self.compute_s / max(1, self.ticks):.2f} ms per tick "
-                    f"(of which publishing the command {1000 * self.publish_s / max(1, self.ticks):.2f} ms)")
+                    f"(of which publishing the command {1000 * self.publish_s / max(1, self.ticks):.2f} ms; "
+                    f"on a core {1000 * self.cpu_s / max(1, self.ticks):.2f} ms)")
             if sched.failed:
                 self.get_logger().error(f"episode FAILED: {sched.failed}; {line}")
             else:

@@ -12,9 +12,10 @@ Cases, each a real graph run (separate processes over loopback DDS):
 for each ``--modes`` (synchronized, realtime) and ``--methods`` (LG-RHP; the baseline with the
 paper's prediction horizon: 1 step on CS1, 2 on CS2). Per run: cycles planned and on time,
 deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, the simulator's
-real-time factor, the controller's wall time per tick (in brackets: publishing the command, from
-its log); next to it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the
-same terrain (``oracle_node/data/evaluation/cycles.csv``).
+real-time factor, the controller's wall time per tick (in brackets, from its log: publishing the
+command, and the tick's CPU time; the rest of the wall time the tick waited for a core); next to
+it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the same terrain
+(``oracle_node/data/evaluation/cycles.csv``).
 
 Results: ``benchmarks/closed_loop.{md,json}``. Each finished run is stored at
 once, so an interrupted benchmark resumes where it stopped (``--fresh`` starts over). Run it on
@@ -51,14 +52,14 @@ def sim_rtf(log: Path) -> float:
     return float(found[-1]) if found else float("nan")
 
 
-def controller_tick_ms(log: Path) -> tuple[float, float]:
-    """(wall time per tick, of which publishing the command) [ms] from the controller's log."""
-    found = (re.findall(r"controller ([0-9.]+) ms per tick(?: \(of which publishing the command ([0-9.]+) ms\))?",
-                        log.read_text()) if log.exists() else [])
+def controller_tick_ms(log: Path) -> tuple[float, float, float]:
+    """(wall time per tick, of which publishing the command, the tick's CPU time) [ms] from the
+    controller's log (NaN where an older log does not say)."""
+    found = (re.findall(r"controller ([0-9.]+) ms per tick(?: \(of which publishing the command ([0-9.]+) ms"
+                        r"(?:; on a core ([0-9.]+) ms)?\))?", log.read_text()) if log.exists() else [])
     if not found:
-        return float("nan"), float("nan")
-    tick, publish = found[-1]
-    return float(tick), float(publish) if publish else float("nan")
+        return float("nan"), float("nan"), float("nan")
+    return tuple(float(value) if value else float("nan") for value in found[-1])
 
 
 def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
@@ -140,7 +141,7 @@ def _pct(a: int, b: int) -> str:
 
 def table(rows: list[dict], offline: dict) -> str:
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
-             "window walked | fell | CoM RMS | worst landing | real-time factor | controller tick (publishing) | "
+             "window walked | fell | CoM RMS | worst landing | real-time factor | controller tick (publishing; on a core) | "
              "offline on time |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
@@ -149,8 +150,9 @@ def table(rows: list[dict], offline: dict) -> str:
                          f"{r['real_time_factor']:.2f} | - | - |")
             continue
         on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
-        tick, publish = r.get("controller_tick_ms", (float("nan"), float("nan")))
-        tick_text = "-" if tick != tick else f"{tick:.2f} ms" + ("" if publish != publish else f" ({publish:.2f} ms)")
+        tick, publish, cpu = (list(r.get("controller_tick_ms", ())) + [float("nan")] * 3)[:3]
+        details = "; ".join(f"{value:.2f} ms" for value in (publish, cpu) if value == value)
+        tick_text = "-" if tick != tick else f"{tick:.2f} ms" + (f" ({details})" if details else "")
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
