@@ -40,3 +40,22 @@ def test_a_node_writes_its_profile_when_asked(processes, ros_env, tmp_path):
     assert processes.stop(proc) == 0, proc.log_path.read_text()
     stats = pstats.Stats(str(profiles / "terrain.pstats"))
     assert any(name == "spin_until_shutdown" for _, _, name in stats.stats), "the spin is not in the profile"
+
+
+def test_a_node_logs_its_cpu_time_on_the_way_out(processes, ros_env):
+    """Every node writes its process's CPU time to its log when it stops (SIGINT), and
+    lgrhp_offline.analysis reads it back: what ./lgrhp run and the closed-loop benchmark report."""
+    from ros_helpers import wait_for
+
+    from lgrhp_offline.analysis import format_node_cpu, node_cpu_times
+
+    proc = processes.start("terrain", [venv_script("lgrhp-terrain")], env=ros_env)
+    wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
+    assert processes.stop(proc) == 0, proc.log_path.read_text()
+    times = node_cpu_times(proc.log_path.parent)
+    assert set(times) >= {"terrain"}, proc.log_path.read_text()
+    cpu_s, wall_s = times["terrain"]
+    # the node imported numpy, rclpy and the terrain generator: some CPU, less than 2 cores' worth
+    assert 0.05 < cpu_s < 2 * wall_s, times
+    line = format_node_cpu(times, sim_time_s=None)
+    assert line.startswith("CPU time per node [s]: terrain ") and "cores busy" in line, line

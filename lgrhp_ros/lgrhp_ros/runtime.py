@@ -13,6 +13,8 @@ import gc
 import os
 import signal
 import sys
+import time
+from pathlib import Path
 from typing import Callable
 
 import rclpy
@@ -28,6 +30,8 @@ RECORDER_NODE = "recorder"
 TERRAIN_NODE = "terrain"
 #: the scene node's name: it draws what the graph publishes and is waited for by no one
 SCENE_NODE = "scene"
+#: the line every node writes to its log on the way out (``lgrhp_offline.analysis.node_cpu_times`` reads it)
+CPU_LINE = "[{name}] CPU time {cpu_s:.2f} s in {wall_s:.2f} s wall"
 #: subscribers that are not the node a publisher waits for
 OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE, SCENE_NODE})
 
@@ -110,6 +114,17 @@ def _write_profile(profile, node) -> None:
     print(f"[{name}] profile: {out / (name + '.pstats')}", file=sys.stderr, flush=True)
 
 
+def process_age_s() -> float:
+    """Wall time since this process started (Linux: its start time in /proc/self/stat, so the
+    imports before :func:`run_node` count, as they do in its CPU time); NaN where unknown."""
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+        started_s = int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22: start time after boot, clock ticks
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - started_s
+    except (OSError, ValueError, IndexError, AttributeError):
+        return float("nan")
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False) -> int:
     """Create the node with ``make_node()`` (its class) after rclpy.init, spin it, and return an
     exit code.
@@ -160,6 +175,9 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
         # are still alive, not in the middle of close() (the recorder's exit segfault)
         gc.collect()
         _write_profile(profile, node)
+        # the process's CPU time, all its threads (the middleware's too): where a graph's cores went
+        name = node.get_name() if node is not None else "node"
+        print(CPU_LINE.format(name=name, cpu_s=time.process_time(), wall_s=process_age_s()), file=sys.stderr, flush=True)
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:

@@ -170,6 +170,35 @@ def tracking_summary(bag: str | Path) -> dict:
     }
 
 
+def node_cpu_times(logs: str | Path) -> dict[str, tuple[float, float]]:
+    """{node: (CPU time [s], wall time [s])} of a graph run, from the line each node writes to
+    its log on the way out (``lgrhp_ros.runtime.CPU_LINE``); nodes that did not write it (killed)
+    are missing."""
+    import re
+
+    pattern = re.compile(r"\[([\w-]+)\] CPU time ([0-9.]+) s in ([0-9.]+|nan) s wall")
+    times = {}
+    for log in sorted(Path(logs).glob("*.log")):
+        for name, cpu_s, wall_s in pattern.findall(log.read_text(errors="replace")):
+            times[name] = (float(cpu_s), float(wall_s))
+    return times
+
+
+def format_node_cpu(times: dict[str, tuple[float, float]], sim_time_s: float | None = None) -> str:
+    """One line: each node's CPU time, the total, and how many cores that kept busy."""
+    if not times:
+        return "CPU time per node: not in the logs"
+    parts = ", ".join(f"{name} {cpu:.1f}" for name, (cpu, _) in sorted(times.items(), key=lambda e: -e[1][0]))
+    total = sum(cpu for cpu, _ in times.values())
+    wall = max((w for _, w in times.values() if np.isfinite(w)), default=float("nan"))
+    line = f"CPU time per node [s]: {parts}; total {total:.1f} s"
+    if np.isfinite(wall) and wall > 0:
+        line += f" in {wall:.1f} s wall ({total / wall:.2f} cores busy)"
+    if sim_time_s:
+        line += f", {total / sim_time_s:.2f} s per simulated second"
+    return line
+
+
 def format_tracking(summary: dict) -> str:
     if not summary["samples"]:
         return "no tracking errors recorded (no controller in this run)"

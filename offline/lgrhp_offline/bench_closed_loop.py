@@ -32,6 +32,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
 from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
 from lgrhp_offline.paths import EVALUATION_DIR
@@ -100,7 +102,7 @@ def stand(seconds: float, work: Path) -> dict:
 def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     """One ./lgrhp run of the whole episode, summarised from its bag."""
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
-    from lgrhp_offline.analysis import loop_summary, tracking_summary
+    from lgrhp_offline.analysis import loop_summary, node_cpu_times, tracking_summary
 
     name = f"{family}_{seed:05d}_{method}_{mode}"
     cmd = [sys.executable, "-P", "-m", "lgrhp_cli", "run", "--family", family, "--seed", str(seed), "--cycles", "0",
@@ -120,6 +122,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "exit": proc.returncode, "verdict": verdict, "sim_s": summary.get("sim_time_s", 0.0),
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
             "controller_tick_ms": controller_tick_ms(work / name / "logs" / "controller.log"),
+            "node_cpu_s": {node: cpu for node, (cpu, _) in node_cpu_times(work / name / "logs").items()},
             "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],
             "failed_cycles": loop["failed"], "fallbacks": len(loop["fallbacks"]),
             "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
@@ -182,6 +185,28 @@ def totals(rows: list[dict], offline: dict) -> str:
     return "\n".join(lines)
 
 
+def cpu_table(rows: list[dict]) -> str:
+    """Per family, method and mode: each node's CPU time per simulated second (all its threads,
+    start-up included), the median over the runs that logged it; the graph's total against the
+    machine's cores is what bounds its real-time factor."""
+    groups: dict = {}
+    for r in rows:
+        if r["case"] != "stand" and r.get("node_cpu_s") and r.get("sim_s"):
+            groups.setdefault((r["family"], r["method"], r["mode"]), []).append(r)
+    if not groups:
+        return "(no run logged its nodes' CPU time)"
+    nodes = sorted({n for rs in groups.values() for r in rs for n in r["node_cpu_s"]})
+    lines = ["| family | method | mode | runs | " + " | ".join(nodes) + " | total | real-time factor |",
+             "| --- | --- | --- | --- | " + " | ".join("---" for _ in nodes) + " | --- | --- |"]
+    for (family, method, mode), rs in sorted(groups.items()):
+        per_s = [{n: cpu / r["sim_s"] for n, cpu in r["node_cpu_s"].items()} for r in rs]
+        cells = [f"{np.median([p[n] for p in per_s if n in p]):.2f}" if any(n in p for p in per_s) else "-" for n in nodes]
+        total = np.median([sum(p.values()) for p in per_s])
+        rtf = np.median([r["real_time_factor"] for r in rs])
+        lines.append(f"| {family} | {method} | {mode} | {len(rs)} | " + " | ".join(cells) + f" | {total:.2f} | {rtf:.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
@@ -219,6 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = sorted((r for r in done.values() if r["case"] in order), key=lambda r: order[r["case"]])
     offline = offline_rates()
     text = (f"`./lgrhp bench closed-loop {' '.join(argv or [])}`\n\n## Totals\n\n{totals(rows, offline)}\n\n"
+            f"## CPU time per simulated second, by node [s/s]\n\n{cpu_table(rows)}\n\n"
             f"## Runs\n\n{table(rows, offline)}\n")
     print(text)
     (args.out / "closed_loop.md").write_text(text)

@@ -22,6 +22,7 @@ import numpy as np
 from geometry_msgs.msg import Point, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -127,7 +128,10 @@ def _x_towards(direction: np.ndarray) -> np.ndarray:
 
 class SceneNode(Node):
     def __init__(self) -> None:
-        super().__init__(SCENE_NODE)
+        # no parameter services: the lean executor spins it (its 200 state messages per second
+        # through rclpy's executor took CPU the simulator and the controller needed)
+        super().__init__(SCENE_NODE, start_parameter_services=False,
+                         parameter_overrides=[Parameter("start_type_description_service", value=False)])
         p = declare_parameters(self)
         self.figure = scene.RobotFigure()
         names = self.figure.model.names
@@ -136,6 +140,7 @@ class SceneNode(Node):
         self._base = None
         self.terrain = None
         self._terrain_prims: list = []
+        self._terrain_markers: list = []  # the terrain's markers, built once per terrain (it does not move)
         self.plans: list = []            # [(start_time_s, Plan)] by start time
         self.reports: dict = {}
         self.wrenches = {LEFT: np.zeros(6), RIGHT: np.zeros(6)}
@@ -173,6 +178,7 @@ class SceneNode(Node):
             self.get_logger().error(f"invalid terrain message, not drawn: {exc}")
             return
         self._terrain_prims = scene.terrain_primitives(self.terrain)
+        self._terrain_markers = [to_marker(p, i, self.get_clock().now().to_msg()) for i, p in enumerate(self._terrain_prims)]
         self.plans, self.reports = [], {}
 
     def _on_joints(self, msg) -> None:
@@ -230,7 +236,11 @@ class SceneNode(Node):
             return
         prims = self.primitives()
         stamp = self.get_clock().now().to_msg()
-        self.pub.publish(MarkerArray(markers=[to_marker(p, i, stamp) for i, p in enumerate(prims)]))
+        n = len(self._terrain_markers)  # the primitives start with the terrain's
+        for marker in self._terrain_markers:
+            marker.header.stamp = stamp
+        self.pub.publish(MarkerArray(markers=self._terrain_markers
+                                     + [to_marker(p, n + i, stamp) for i, p in enumerate(prims[n:])]))
         if self.channel is not None:
             from foxglove.messages import SceneUpdate, Timestamp
 
@@ -244,4 +254,4 @@ class SceneNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run_node(SceneNode, args))
+    sys.exit(run_node(SceneNode, args, lean=True))

@@ -130,7 +130,16 @@ def port_is_free(port: int) -> bool:
 def cmd_run(args: argparse.Namespace) -> int:
     from lgrhp_bags.reader import BagError, bag_info
     from lgrhp_core.terrain import TerrainError
-    from lgrhp_offline.analysis import cycle_reports, format_loop, format_tracking, loop_summary, report_summary, tracking_summary
+    from lgrhp_offline.analysis import (
+        cycle_reports,
+        format_loop,
+        format_node_cpu,
+        format_tracking,
+        loop_summary,
+        node_cpu_times,
+        report_summary,
+        tracking_summary,
+    )
 
     root = repo_root()
     name = args.name or new_run_name()
@@ -166,7 +175,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(report_summary(cycle_reports(bag)))
             if not args.no_sim:
                 print(format_loop(loop_summary(bag)))
-            print(format_tracking(tracking_summary(bag)))
+            summary = tracking_summary(bag)
+            print(format_tracking(summary))
+            print(format_node_cpu(node_cpu_times(run_dir / "logs"), summary.get("sim_time_s")))
         except BagError as exc:
             print(f"lgrhp run: the bag cannot be read: {exc}", file=sys.stderr)
     problems = run_verdict(args, bag, cycles, result.returncode)
