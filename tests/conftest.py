@@ -7,7 +7,12 @@ import os
 import pytest
 from ros_helpers import Processes
 
-from lgrhp_ros.env import DomainIdLease, ros_environment
+from lgrhp_ros.env import DomainIdLease, clean_shared_memory, ros_environment
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The processes the tests stopped or killed leave Fast DDS segments in /dev/shm: remove them."""
+    clean_shared_memory()
 
 
 @pytest.fixture

@@ -115,3 +115,16 @@ def test_run_refuses_to_overwrite_an_existing_bag(tmp_path):
                           "--run-dir", str(tmp_path / "run")], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "exists already" in out.stderr, out.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_the_shared_memory_of_a_killed_node_is_removed(processes, ros_env):
+    """A node killed with SIGKILL cannot remove its Fast DDS segment from /dev/shm;
+    clean_shared_memory (run after every graph run and test session) does."""
+    from lgrhp_ros.env import clean_shared_memory
+
+    clean_shared_memory()
+    proc = processes.start("terrain", [venv_script("lgrhp-terrain")], env=ros_env)
+    wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
+    processes.stop(proc, signal.SIGKILL)
+    assert clean_shared_memory() >= 1, "the killed node left no segment to remove"
+    assert clean_shared_memory() == 0, "a segment survived the clean"

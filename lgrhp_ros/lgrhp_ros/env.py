@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -69,3 +71,23 @@ def ros_environment(domain_id: int, log_dir: str | Path, base: dict[str, str] | 
         env["PATH"] = os.pathsep.join([bin_dir, env.get("PATH", "")])
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+def clean_shared_memory(timeout_s: float = 30.0) -> int:
+    """Remove Fast DDS's shared-memory segments and ports that no live process holds (``fastdds
+    shm clean``); returns how many segments it removed (-1: the tool is not installed).
+
+    A node stopped by a signal exits without destroying its participant
+    (:func:`lgrhp_ros.runtime.run_node`), and a killed one cannot, so every graph run would leave
+    its nodes' segments in /dev/shm, which is memory, until the machine restarts. Segments of
+    running processes are locked by them and stay.
+    """
+    tool = os.path.join(sys.prefix, "bin", "fastdds")
+    if not os.path.exists(tool):
+        return -1
+    try:
+        out = subprocess.run([tool, "shm", "clean"], capture_output=True, text=True, timeout=timeout_s).stdout
+    except (OSError, subprocess.TimeoutExpired):
+        return -1
+    found = re.search(r"(\d+) zombie segments cleaned", out)
+    return int(found.group(1)) if found else 0

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from lgrhp_ros.env import DomainIdLease, ros_environment
+from lgrhp_ros.env import DomainIdLease, clean_shared_memory, ros_environment
 
 
 def repo_root() -> Path:
@@ -59,6 +59,7 @@ def launch(nodes: dict[str, str], run_dir: Path, duration_s: float | None = None
         except KeyboardInterrupt:
             # Ctrl-C reached the launcher too; let it stop its nodes
             code = proc.wait()
+        clean_shared_memory()  # the stopped nodes' Fast DDS segments
         return GraphRun(code, run_dir, lease.domain_id)
 
 
