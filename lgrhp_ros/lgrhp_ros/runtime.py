@@ -11,6 +11,7 @@ import ctypes
 import faulthandler
 import gc
 import os
+import re
 import signal
 import sys
 import time
@@ -30,8 +31,10 @@ RECORDER_NODE = "recorder"
 TERRAIN_NODE = "terrain"
 #: the scene node's name: it draws what the graph publishes and is waited for by no one
 SCENE_NODE = "scene"
-#: the line every node writes to its log on the way out (``lgrhp_offline.analysis.node_cpu_times`` reads it)
+#: the line every node writes to its log on the way out, and the pattern that reads it back
+#: (name, CPU time [s], wall time [s] or "nan"; ``lgrhp_offline.analysis.node_cpu_times``)
 CPU_LINE = "[{name}] CPU time {cpu_s:.2f} s in {wall_s:.2f} s wall"
+CPU_LINE_PATTERN = re.compile(r"\[([\w-]+)\] CPU time ([0-9.]+) s in ([0-9.]+|nan) s wall")
 #: subscribers that are not the node a publisher waits for
 OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE, SCENE_NODE})
 

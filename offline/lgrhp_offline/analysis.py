@@ -174,12 +174,11 @@ def node_cpu_times(logs: str | Path) -> dict[str, tuple[float, float]]:
     """{node: (CPU time [s], wall time [s])} of a graph run, from the line each node writes to
     its log on the way out (``lgrhp_ros.runtime.CPU_LINE``); nodes that did not write it (killed)
     are missing."""
-    import re
+    from lgrhp_ros.runtime import CPU_LINE_PATTERN
 
-    pattern = re.compile(r"\[([\w-]+)\] CPU time ([0-9.]+) s in ([0-9.]+|nan) s wall")
     times = {}
     for log in sorted(Path(logs).glob("*.log")):
-        for name, cpu_s, wall_s in pattern.findall(log.read_text(errors="replace")):
+        for name, cpu_s, wall_s in CPU_LINE_PATTERN.findall(log.read_text(errors="replace")):
             times[name] = (float(cpu_s), float(wall_s))
     return times
 
