@@ -43,3 +43,57 @@ def test_lean_executor_refuses_a_node_with_services(rcl_node):
     # rcl_node has rclpy's parameter services, which the lean executor would never answer
     with pytest.raises(ValueError, match="services"):
         LeanExecutor(rcl_node)
+
+
+def test_a_batching_executor_wakes_once_per_period_and_loses_no_message(ros_env):
+    """The recorder's way of spinning: messages published at ~1 kHz all arrive, in order, with
+    one wake-up per batch period instead of one per message, and the ones still queued when
+    the node is stopped are taken too."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float64
+
+    from lgrhp_ros.executor import LeanExecutor
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        listener = rclpy.create_node("lgrhp_batch_listener", context=context, start_parameter_services=False,
+                                     parameter_overrides=[Parameter("start_type_description_service", value=False)])
+        talker = rclpy.create_node("lgrhp_batch_talker", context=context)
+        received = []
+        listener.create_subscription(Float64, "/lgrhp_test/batch", lambda m: received.append(m.data), 1000)
+        pub = talker.create_publisher(Float64, "/lgrhp_test/batch", 1000)
+        executor = LeanExecutor(listener, batch_period_s=0.03)
+        wakes = []
+        spin_once = executor.spin_once
+        executor.spin_once = lambda *a: (wakes.append(1), spin_once(*a))
+
+        def spin():
+            try:
+                executor.spin()
+            except ExternalShutdownException:  # the shutdown came during a wait
+                pass
+
+        thread = threading.Thread(target=spin)
+        thread.start()
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        wakes.clear()
+        n = 300
+        for i in range(n):
+            pub.publish(Float64(data=float(i)))
+            time.sleep(0.001)
+        time.sleep(0.005)  # delivered, but (likely) not taken: the executor sleeps
+        rclpy.shutdown(context=context)  # ends spin() as a SIGINT would; what is queued is taken
+        thread.join(timeout=5.0)
+        assert not thread.is_alive()
+        assert received == [float(i) for i in range(n)]  # every message, in order, none twice
+        assert len(wakes) < n / 3, f"{len(wakes)} wake-ups for {n} messages"
+    finally:
+        if context.ok():
+            rclpy.shutdown(context=context)

@@ -100,5 +100,11 @@ class Recorder(Node):
         print(f"bag written: {folder}", file=sys.stderr, flush=True)
 
 
+#: the recorder wakes at most once per this period [s] and takes the messages that came meanwhile
+#: (5 of each 500 Hz topic; the subscriptions keep 1000): waking for each message cost it more
+#: than writing it
+BATCH_PERIOD_S = 0.01
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run_node(Recorder, args, lean=True))
+    sys.exit(run_node(Recorder, args, lean=True, batch_period_s=BATCH_PERIOD_S))

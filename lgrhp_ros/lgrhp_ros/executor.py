@@ -12,10 +12,20 @@ callback groups, services or clients: a node with services or clients is refused
 SIGTERM wake it through rclpy's signal guard condition and end ``spin`` with
 :class:`rclpy.executors.ExternalShutdownException`, as ``rclpy.spin`` does.
 
+``batch_period_s`` > 0 (the recorder, the scene): after each wake-up the executor sleeps that
+long, so that it wakes at most 1 / batch_period_s times a second and takes what came meanwhile
+from the subscriptions' queues (their QoS depth must hold a period's messages); when it stops
+it takes what is still queued. Each wake-up
+costs a wait set round trip through the middleware, about as much as a message's callback, and
+a node that answers nobody need not wake for every one of the 1000 messages a second of the
+500 Hz loop. Its timers run up to one period late.
+
 It uses rclpy's own binding layer (``rclpy_implementation``), as rclpy's executors do; the
 rclpy version is pinned in the lock file.
 """
 from __future__ import annotations
+
+import time
 
 _MESSAGE_ONLY = None  # rclpy's Subscription.CallbackType.MessageOnly, set on first use
 
@@ -29,7 +39,7 @@ WAIT_TIMEOUT_S = 0.1
 class LeanExecutor:
     """Spins one rclpy node (subscriptions, timers, guard conditions, waitables)."""
 
-    def __init__(self, node) -> None:
+    def __init__(self, node, batch_period_s: float = 0.0) -> None:
         global _MESSAGE_ONLY
         from rclpy.executors import ExternalShutdownException
         from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -47,6 +57,8 @@ class LeanExecutor:
         self.context = node.context
         self._sigint_gc = SignalHandlerGuardCondition(self.context)
         self._signature = None
+        self._subs, self._sub_handles = (), []  # set by _build
+        self.batch_period_s = float(batch_period_s)
 
     def _entities(self) -> tuple:
         n = self.node
@@ -116,12 +128,30 @@ class LeanExecutor:
         for w in ready_waitables:
             _run(w.execute(w.take_data()))
 
+    def _drain(self) -> None:
+        """Take and handle every message still queued (a batching node stopped while it slept:
+        what came in its last period is not lost)."""
+        for handle, sub in zip(self._sub_handles, self._subs):
+            message_only = sub._callback_type is _MESSAGE_ONLY
+            while True:
+                try:
+                    taken = handle.take_message(sub.msg_type, sub.raw)
+                except Exception:  # noqa: BLE001 - the subscription is gone: nothing more to take
+                    break
+                if taken is None:
+                    break
+                sub.callback(taken[0]) if message_only else sub.callback(*taken)
+
     def spin(self) -> None:
         """Run callbacks until the context shuts down (or a callback raises)."""
         try:
             while self.context.ok():
                 self.spin_once()
+                if self.batch_period_s > 0:
+                    time.sleep(self.batch_period_s)
         finally:
+            if self.batch_period_s > 0:
+                self._drain()
             # the wait set holds raw pointers to the node's entities: it goes first, now, rather
             # than whenever the garbage collector gets to it (possibly after the node's entities
             # or the context are gone: a segmentation fault in whatever Python code runs then)

@@ -128,11 +128,13 @@ def process_age_s() -> float:
         return float("nan")
 
 
-def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False) -> int:
+def run_node(make_node: Callable[[], object], args: list[str] | None = None, lean: bool = False,
+             batch_period_s: float = 0.0) -> int:
     """Create the node with ``make_node()`` (its class) after rclpy.init, spin it, and return an
     exit code.
 
-    How it spins: ``lean`` with :class:`lgrhp_ros.executor.LeanExecutor` (the 500 Hz nodes);
+    How it spins: ``lean`` with :class:`lgrhp_ros.executor.LeanExecutor` (the 500 Hz nodes;
+    ``batch_period_s`` > 0: waking at most once per that period, for nodes that only listen);
     a node with a ``step()`` method (the planner, whose cycles spin the node themselves) is
     spun once per 50 ms and stepped after it until ``step()`` returns False; otherwise rclpy's
     single-threaded executor.
@@ -155,7 +157,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
         if lean:
             from lgrhp_ros.executor import LeanExecutor
 
-            LeanExecutor(node).spin()
+            LeanExecutor(node, batch_period_s).spin()
         elif hasattr(node, "step"):
             while rclpy.ok():
                 rclpy.spin_once(node, timeout_sec=0.05)

@@ -253,5 +253,9 @@ class SceneNode(Node):
             self.server.stop()
 
 
+#: the scene wakes at most once per this period [s] (its inputs come at 50 Hz, it draws at 10 Hz)
+BATCH_PERIOD_S = 0.02
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run_node(SceneNode, args, lean=True))
+    sys.exit(run_node(SceneNode, args, lean=True, batch_period_s=BATCH_PERIOD_S))
