@@ -10,9 +10,11 @@ def test_a_started_node_refuses_to_change_a_parameter(processes, rcl_node):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import GetParameters, SetParameters
 
-    processes.start("terrain", [venv_script("lgrhp-terrain"), "--ros-args", "-p", "seed:=3"])
-    get = rcl_node.create_client(GetParameters, "/terrain/get_parameters")
-    put = rcl_node.create_client(SetParameters, "/terrain/set_parameters")
+    # the planner keeps rclpy's parameter services (the 500 Hz nodes, the oracle and the terrain
+    # node spin on the lean executor, without them)
+    processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "prediction_steps:=3"])
+    get = rcl_node.create_client(GetParameters, "/planner/get_parameters")
+    put = rcl_node.create_client(SetParameters, "/planner/set_parameters")
     assert get.wait_for_service(timeout_sec=60) and put.wait_for_service(timeout_sec=10)
 
     def call(client, request):
@@ -20,12 +22,12 @@ def test_a_started_node_refuses_to_change_a_parameter(processes, rcl_node):
         rclpy.spin_until_future_complete(rcl_node, future, timeout_sec=20)
         return future.result()
 
-    values = call(get, GetParameters.Request(names=["seed", "family", "episodes"])).values
-    assert [values[0].integer_value, values[1].string_value, values[2].integer_value] == [3, "CS1", 1]  # override, config
-    new = Parameter(name="seed", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=5))
+    values = call(get, GetParameters.Request(names=["prediction_steps", "method"])).values
+    assert [values[0].integer_value, values[1].string_value] == [3, "lgrhp"]  # override, config
+    new = Parameter(name="prediction_steps", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=5))
     result = call(put, SetParameters.Request(parameters=[new])).results[0]
     assert not result.successful and "read-only" in result.reason, result
-    assert call(get, GetParameters.Request(names=["seed"])).values[0].integer_value == 3
+    assert call(get, GetParameters.Request(names=["prediction_steps"])).values[0].integer_value == 3
 
 
 def test_a_node_writes_its_profile_when_asked(processes, ros_env, tmp_path):
@@ -39,7 +41,9 @@ def test_a_node_writes_its_profile_when_asked(processes, ros_env, tmp_path):
     wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
     assert processes.stop(proc) == 0, proc.log_path.read_text()
     stats = pstats.Stats(str(profiles / "terrain.pstats"))
-    assert any(name == "spin_until_shutdown" for _, _, name in stats.stats), "the spin is not in the profile"
+    # the node's own work is in it (the SIGINT may come before the spin's first wait)
+    assert any(name == "_publish_next" and file.endswith("terrain_node.py") for file, _, name in stats.stats), \
+        "the node's work is not in the profile"
 
 
 def test_a_node_logs_its_cpu_time_on_the_way_out(processes, ros_env):

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import torch
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from lgrhp_core.stance import initial_start
 from lgrhp_core.terrain import TerrainError
@@ -33,7 +34,10 @@ from lgrhp_ros.runtime import declare_parameters, run_node
 
 class OracleNode(Node):
     def __init__(self) -> None:
-        super().__init__("oracle")
+        # no parameter services: the lean executor spins it (each of the 50 /clock messages a
+        # second cost rclpy's executor ~1 ms here)
+        super().__init__("oracle", start_parameter_services=False, parameter_overrides=[
+            Parameter("start_type_description_service", value=False)])
         torch.set_num_threads(1)  # shares the cores with the solver and the simulator
         p = declare_parameters(self)
         self.checkpoint = p["checkpoint"]
@@ -92,4 +96,4 @@ class OracleNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run_node(OracleNode, args))
+    sys.exit(run_node(OracleNode, args, lean=True))

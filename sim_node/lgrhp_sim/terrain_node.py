@@ -17,6 +17,7 @@ from __future__ import annotations
 import sys
 
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from lgrhp_core.cycle import EPISODE_DONE, FAILED
 from lgrhp_core.terrain import Terrain, TerrainError
@@ -39,7 +40,10 @@ def load_terrain(terrain_file: str, family: str, seed: int, num_steps: int) -> T
 
 class TerrainNode(Node):
     def __init__(self) -> None:
-        super().__init__(TERRAIN_NODE)
+        # no parameter services: the lean executor spins it, waking at most every BATCH_PERIOD_S
+        # (while walking it only hears the 50 Hz /clock, which cost rclpy's executor ~1 ms each)
+        super().__init__(TERRAIN_NODE, start_parameter_services=False, parameter_overrides=[
+            Parameter("start_type_description_service", value=False)])
         p = declare_parameters(self)
         self.file, self.family, self.seed, self.num_steps = p["terrain_file"], p["family"], int(p["seed"]), int(p["num_steps"])
         self.episodes, self.episode_cycles = int(p["episodes"]), int(p["episode_cycles"])
@@ -94,5 +98,9 @@ class TerrainNode(Node):
         raise SystemExit(0)
 
 
+#: the terrain node wakes at most once per this period [s]: the next episode's terrain can wait
+BATCH_PERIOD_S = 0.05
+
+
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run_node(TerrainNode, args))
+    sys.exit(run_node(TerrainNode, args, lean=True, batch_period_s=BATCH_PERIOD_S))
