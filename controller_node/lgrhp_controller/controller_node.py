@@ -36,14 +36,18 @@ timing ``standing_budget_s``, ``fallback_stand_s``, ``max_attempts``, ``verdict_
 """
 from __future__ import annotations
 
+import array
 import math
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
 from lgrhp_controller.reference import standing_reference
 from lgrhp_controller.tracking import PlanSchedule
@@ -60,6 +64,23 @@ from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
 from lgrhp_ros.runtime import OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names
+from lgrhp_ros.wire import FixedLayout
+
+#: the JointCommand arrays that change every tick (names, kp and kd stay)
+COMMAND_FIELDS = ("effort_ff", "position", "velocity")
+#: RobotState's arrays
+STATE_FIELDS = ("joint_position", "joint_velocity", "joint_effort", "base_pose", "base_twist")
+
+
+class MeasuredState(NamedTuple):
+    """One robot state: its stamp (sec, nanosec; t [s]) and q (nq,), v (nv,) in Pinocchio's
+    conventions and joint order."""
+
+    sec: int
+    nanosec: int
+    t: float
+    q: np.ndarray
+    v: np.ndarray
 
 
 class Controller(Node):
@@ -110,7 +131,8 @@ class Controller(Node):
         self.pub_cmd = self.create_publisher(JointCommand, topics.JOINT_COMMAND, qos, event_callbacks=quiet)
         self.pub_track = self.create_publisher(TrackingError, topics.TRACKING_ERROR, qos, event_callbacks=quiet)
         self.pub_step = self.create_publisher(StepStartMsg, topics.STEP_START, qos, event_callbacks=quiet)
-        self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, qos)
+        # raw: a state in the model's joint order is read off its bytes (lgrhp_ros.wire)
+        self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, qos, raw=True)
         self.create_subscription(CentroidalPlan, topics.PLAN, self.on_plan, topics.CYCLE_DEPTH)
         self.create_subscription(CycleReport, topics.CYCLE_REPORT, self.on_report, topics.CYCLE_DEPTH)
         self.create_subscription(TerrainMsg, topics.TERRAIN, self.on_terrain, topics.latched_qos())
@@ -120,6 +142,15 @@ class Controller(Node):
         self.cmd.name = list(self.names)
         self.cmd.kp = self.wbc.joint_kp.tolist()
         self.cmd.kd = self.wbc.joint_kd.tolist()
+        for field in COMMAND_FIELDS:
+            setattr(self.cmd, field, array.array("d", bytes(8 * len(self.names))))
+        self.cmd_layout = FixedLayout(self.cmd, COMMAND_FIELDS)  # every command is published as its bytes
+        state = RobotState()
+        state.header.frame_id = "world"
+        state.joint_names = list(self.names)
+        for field, n in zip(STATE_FIELDS, (self.wbc.na, self.wbc.na, self.wbc.na, 7, 6)):
+            setattr(state, field, array.array("d", bytes(8 * n)))
+        self.state_layout = FixedLayout(state, STATE_FIELDS)  # the simulator's states, in the model's order
         self.tracking_msg = TrackingError()
         self.tracking_msg.header.frame_id = "world"
         self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints; "
@@ -199,32 +230,49 @@ class Controller(Node):
         return self.ready
 
     # -- state -> command --------------------------------------------------------------
-    def _read_state(self, msg) -> bool:
-        names = msg.joint_names
-        if names != self.state_names:
+    def _parse_state(self, data: bytes) -> MeasuredState | None:
+        """The state in a RobotState's bytes, in Pinocchio's conventions; None (logged) if it is
+        not usable. A state naming the joints in the model's order is read off its bytes, any
+        other as a message, by name."""
+        nq, nv = self.wbc.model.nq, self.wbc.nv
+        decoded = self.state_layout.decode(data)
+        if decoded is not None:
+            sec, nanosec, a = decoded
+            q = np.concatenate((a["base_pose"], a["joint_position"]))  # Pinocchio: position, quaternion xyzw
+            v = np.concatenate((a["base_twist"], a["joint_velocity"]))  # base frame, as Pinocchio's free flyer
+        else:
             try:
-                self.index = np.array([list(names).index(n) for n in self.names])
-            except ValueError:
-                self.get_logger().error("robot state does not name every joint of the model", throttle_duration_sec=5.0)
-                return False
-            self.state_names = names
-        if len(msg.base_pose) != 7 or len(msg.base_twist) != 6 or not (
-                len(msg.joint_position) == len(msg.joint_velocity) == len(names)):
-            self.get_logger().error("robot state with arrays of the wrong size: no command", throttle_duration_sec=1.0)
-            return False
-        self.q[0:7] = msg.base_pose  # Pinocchio: position, quaternion xyzw
-        self.q[7:] = np.asarray(msg.joint_position)[self.index]
-        self.v[0:6] = msg.base_twist  # base frame, as Pinocchio's free flyer
-        self.v[6:] = np.asarray(msg.joint_velocity)[self.index]
-        if not np.isfinite(self.q.sum() + self.v.sum()):  # one NaN or inf anywhere makes the sum non-finite
+                msg = deserialize_message(bytes(data), RobotState)
+            except Exception as exc:  # noqa: BLE001 - bytes from a raw publisher: not a RobotState
+                self.get_logger().error(f"undecodable robot state ({exc}): no command", throttle_duration_sec=1.0)
+                return None
+            names = msg.joint_names
+            if names != self.state_names:
+                try:
+                    self.index = np.array([list(names).index(n) for n in self.names])
+                except ValueError:
+                    self.get_logger().error("robot state does not name every joint of the model", throttle_duration_sec=5.0)
+                    return None
+                self.state_names = names
+            if len(msg.base_pose) != 7 or len(msg.base_twist) != 6 or not (
+                    len(msg.joint_position) == len(msg.joint_velocity) == len(names)):
+                self.get_logger().error("robot state with arrays of the wrong size: no command", throttle_duration_sec=1.0)
+                return None
+            sec, nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
+            q, v = np.empty(nq), np.empty(nv)
+            q[0:7], q[7:] = msg.base_pose, np.asarray(msg.joint_position)[self.index]
+            v[0:6], v[6:] = msg.base_twist, np.asarray(msg.joint_velocity)[self.index]
+        if not np.isfinite(q.sum() + v.sum()):  # one NaN or inf anywhere makes the sum non-finite
             self.get_logger().error("state with NaN: no command", throttle_duration_sec=1.0)
-            return False
-        return True
+            return None
+        return MeasuredState(sec, nanosec, sec + 1e-9 * nanosec, q, v)
 
-    def on_state(self, state) -> None:
-        t = conv.stamp_to_s(state.header.stamp)
-        if t < self.last_state_t:
-            self.get_logger().error(f"ignored a stale robot state (t = {t:.3f} s after t = {self.last_state_t:.3f} s)",
+    def on_state(self, data: bytes) -> None:
+        state = self._parse_state(data)
+        if state is None:
+            return
+        if state.t < self.last_state_t:
+            self.get_logger().error(f"ignored a stale robot state (t = {state.t:.3f} s after t = {self.last_state_t:.3f} s)",
                                     throttle_duration_sec=1.0)
             return
         if self.waiting_states:
@@ -232,10 +280,11 @@ class Controller(Node):
             return
         self.tick(state)
 
-    def tick(self, state) -> None:
-        t = conv.stamp_to_s(state.header.stamp)
-        if not self._planner_ready() or not self._read_state(state):
+    def tick(self, state: MeasuredState) -> None:
+        t = state.t
+        if not self._planner_ready():
             return
+        self.q, self.v = state.q, state.v
         self.last_state_t = max(self.last_state_t, t)
         t0, c0 = time.perf_counter(), time.thread_time()
         wbc = self.wbc
@@ -266,7 +315,7 @@ class Controller(Node):
         fell = com_error_m > self.fall_com_error_m
         if fell or t - self.last_tracking_t >= self.tracking_period_s - 1e-9:
             self.last_tracking_t = t
-            self._publish_tracking(state.header.stamp, ref, out, compute_s)
+            self._publish_tracking(Time(sec=state.sec, nanosec=state.nanosec), ref, out, compute_s)
         if fell:
             self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {com_error_m:.2f} m "
                                     f"from its reference); stopping")
@@ -299,19 +348,16 @@ class Controller(Node):
             self.schedule.events.clear()
         return ref
 
-    def _command(self, state, tau: np.ndarray, dv: np.ndarray) -> None:
-        cmd = self.cmd
-        cmd.effort_ff = tau.tolist()
+    def _command(self, state: MeasuredState, tau: np.ndarray, dv: np.ndarray) -> None:
         # PD targets where this state's acceleration leads by the end of the period the command is for
         position, velocity = self.wbc.joint_targets(self.q, self.v, dv, (1 + self.latency_periods) * self.period_s)
-        cmd.position, cmd.velocity = position.tolist(), velocity.tolist()
-        stamp_ns = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
+        arrays = dict(zip(COMMAND_FIELDS, (tau, position, velocity)))
+        stamp_ns = state.sec * 1_000_000_000 + state.nanosec
         # the first state also gets the commands for the periods before the latency is filled
         first = self.latency_periods if self.ticks == 0 else 0
         for ahead in range(self.latency_periods - first, self.latency_periods + 1):
-            cmd_ns = stamp_ns + ahead * self.period_ns
-            cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(cmd_ns, 1_000_000_000)
-            self.pub_cmd.publish(cmd)
+            sec, nanosec = divmod(stamp_ns + ahead * self.period_ns, 1_000_000_000)
+            self.pub_cmd.publish(self.cmd_layout.encode(sec, nanosec, arrays))
 
     def _publish_tracking(self, stamp, ref, out, compute_s: float) -> None:
         msg = self.tracking_msg  # reused: building a message costs more than filling it

@@ -73,9 +73,12 @@ from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import topics
 from lgrhp_ros.conversions import stamp_to_s, terrain_from_msg
 from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
+from lgrhp_ros.wire import FixedLayout
 from lgrhp_sim.mujoco_model import sim_config
 
 MODES = ("synchronized", "realtime")
+#: RobotState's arrays, in the order publish_state fills them
+STATE_FIELDS = ("joint_position", "joint_velocity", "joint_effort", "base_pose", "base_twist")
 
 
 class CommandError(ValueError):
@@ -92,6 +95,33 @@ class CommandMapper:
         self.index = {n: i for i, n in enumerate(self.joint_names)}
         self._names: list[str] | None = None
         self._perm: np.ndarray | None = None
+
+    def layout(self, frame_id: str = "") -> FixedLayout:
+        """The CDR layout of a command naming the joints in the simulator's order (what the
+        controller sends): its bytes are read without building a message."""
+        template = JointCommand()
+        template.header.frame_id = frame_id
+        template.name = self.joint_names
+        for field in self.FIELDS:
+            setattr(template, field, array.array("d", bytes(8 * len(self.joint_names))))
+        return FixedLayout(template, self.FIELDS)
+
+    def from_bytes(self, data, layout: FixedLayout) -> tuple[float, tuple[np.ndarray, ...]]:
+        """(stamp [s], (effort_ff, position, velocity, kp, kd)) of a command's CDR bytes; raises
+        CommandError."""
+        decoded = layout.decode(data)
+        if decoded is None:  # other names, order or sizes: the message, by name
+            from rclpy.serialization import deserialize_message
+
+            try:
+                msg = deserialize_message(bytes(data), JointCommand)
+            except Exception as exc:  # noqa: BLE001 - bytes from a raw publisher: not a JointCommand
+                raise CommandError(f"not a JointCommand ({exc})") from None
+            return stamp_to_s(msg.header.stamp), self.arrays(msg)
+        sec, nanosec, arrays = decoded
+        values = np.array([arrays[f] for f in self.FIELDS])
+        self._check(values)
+        return sec + 1e-9 * nanosec, tuple(values)
 
     def arrays(self, msg) -> tuple[np.ndarray, ...]:
         """(effort_ff, position, velocity, kp, kd), each (nj,) in joint order; raises CommandError."""
@@ -116,12 +146,16 @@ class CommandMapper:
             if len(column) != n:
                 raise CommandError(f"{field} has {len(column)} values for {n} joint names")
             values[k, self._perm] = column       # (float64 arrays: one buffer copy each)
+        self._check(values)
+        return tuple(values)
+
+    def _check(self, values: np.ndarray) -> None:
+        """Raises CommandError unless the (5, nj) command is finite with gains >= 0."""
         if not np.all(np.isfinite(values)):
             bad = [f for f, row in zip(self.FIELDS, values) if not np.all(np.isfinite(row))]
             raise CommandError(f"{', '.join(bad)} hold(s) NaN or infinite values")
         if np.any(values[3:] < 0):
             raise CommandError("kp and kd must be >= 0")
-        return tuple(values)
 
 
 class SimNode(Node):
@@ -167,7 +201,8 @@ class SimNode(Node):
         self.pub_base = publisher(Odometry, topics.BASE_STATE)
         self.pub_wrench = {f: publisher(WrenchStamped, t) for f, t in topics.FOOT_WRENCHES.items()}
         self.pub_rtf = publisher(Float64, topics.REAL_TIME_FACTOR)
-        self.create_subscription(JointCommand, topics.JOINT_COMMAND, self.on_command, reliable)
+        # raw: a command in the simulator's joint order is read off its bytes (lgrhp_ros.wire)
+        self.create_subscription(JointCommand, topics.JOINT_COMMAND, self.on_command, reliable, raw=True)
         self._msgs = {"state": RobotState(), "clock": Clock(), "joints": JointState(), "base": Odometry(),
                       "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
         self._time_msg = Time
@@ -227,12 +262,17 @@ class SimNode(Node):
         self.sim = TalosSim(terrain)
         self.terrain_name = terrain.name
         self.mapper = CommandMapper(self.sim.joint_names)
+        self.command_layout = self.mapper.layout()
         base_link = self.sim.model.body(1).name
         js = self._msgs["joints"]
         js.name = list(self.sim.joint_names)
         state = self._msgs["state"]
         state.header.frame_id = "world"
         state.joint_names = list(self.sim.joint_names)
+        nj = len(self.sim.joint_names)
+        for field, n in zip(STATE_FIELDS, (nj, nj, nj, 7, 6)):
+            setattr(state, field, array.array("d", bytes(8 * n)))
+        self.state_layout = FixedLayout(state, STATE_FIELDS)  # every state is published as its bytes
         base = self._msgs["base"]
         base.header.frame_id, base.child_frame_id = "world", base_link
         sole_frames = load_config()["robot"]["sole_frames"]
@@ -275,15 +315,8 @@ class SimNode(Node):
             stamp = self._time_msg(sec=sec + 1, nanosec=stamp.nanosec - 1_000_000_000)
         q, v = sim.state()
         torques = sim.applied_torques()
-        # array('d') is taken as is by the message setters (no per-element checks)
-        state = msgs["state"]
-        state.header.stamp = stamp
-        state.joint_position = array.array("d", q[7:].tobytes())
-        state.joint_velocity = array.array("d", v[6:].tobytes())
-        state.joint_effort = array.array("d", torques.tobytes())
-        state.base_pose = array.array("d", q[:7].tobytes())
-        state.base_twist = array.array("d", v[:6].tobytes())
-        self.pub_state.publish(state)
+        self.pub_state.publish(self.state_layout.encode(stamp.sec, stamp.nanosec, dict(zip(
+            STATE_FIELDS, (q[7:], v[6:], torques, q[:7], v[:6])))))
         # the controller takes robot_state only; the standard messages follow at
         # auxiliary_period_s (every control period they would cost the loop ~0.3 ms)
         if t < self.next_auxiliary_s - 1e-9:
@@ -291,7 +324,8 @@ class SimNode(Node):
         self.next_auxiliary_s = t + self.auxiliary_period_s
         js = msgs["joints"]
         js.header.stamp = stamp
-        js.position, js.velocity, js.effort = state.joint_position, state.joint_velocity, state.joint_effort
+        # array('d') is taken as is by the message setters (no per-element checks)
+        js.position, js.velocity, js.effort = (array.array("d", x.tobytes()) for x in (q[7:], v[6:], torques))
         self.pub_joints.publish(js)
         base = msgs["base"]
         base.header.stamp = stamp
@@ -319,16 +353,15 @@ class SimNode(Node):
             self.publish_state()
 
     # --- commands in ---------------------------------------------------------------------
-    def on_command(self, msg) -> None:
+    def on_command(self, data: bytes) -> None:
         if self.sim is None:
             return
         try:
-            command = self.mapper.arrays(msg)
+            stamp_s, command = self.mapper.from_bytes(data, self.command_layout)
         except CommandError as exc:
             self.malformed += 1
-            self.get_logger().warning(f"ignored a malformed joint command (stamp {stamp_to_s(msg.header.stamp):.4f} s): {exc}")
+            self.get_logger().warning(f"ignored a malformed joint command: {exc}")
             return
-        stamp_s = stamp_to_s(msg.header.stamp)
         if self.mode == "synchronized":
             # half a step of slack: stamps are rounded to nanoseconds
             slack = 0.5 * self.sim.model.opt.timestep
