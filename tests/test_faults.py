@@ -156,6 +156,10 @@ def test_a_restarted_planner_or_oracle_is_picked_up_and_the_walk_resumes(victim,
 
     cycles = 6
     nodes, victim_cmd = _graph_without(victim, tmp_path, cycles)
+    # the restart (imports, checkpoint, discovery) on 2 loaded cores can outlast the default 3
+    # attempts' stands once the synchronized loop runs faster than real time: 8 attempts
+    max_attempts = 8
+    nodes["controller"] += f" -p max_attempts:={max_attempts}"
     env = dict(ros_env, LGRHP_TEST_MARKER=run_marker)
     launcher = processes.start("launcher", [str(REPO / "ros_ws" / "launch_graph.sh"), "--run-dir", str(tmp_path / "run"),
                                             "--domain-id", ros_env["ROS_DOMAIN_ID"], *[f"{k}={v}" for k, v in nodes.items()]],
@@ -173,7 +177,7 @@ def test_a_restarted_planner_or_oracle_is_picked_up_and_the_walk_resumes(victim,
     executed = sorted({s.executed_cycle for s in starts if s.mode != FALLBACK and s.executed_cycle >= 0})
     assert executed == list(range(cycles)), executed  # every step walked, in order
     fallbacks = [s for s in starts if s.mode == FALLBACK]
-    assert 1 <= len(fallbacks) <= 2, [(s.plan_cycle, s.reason) for s in fallbacks]
+    assert 1 <= len(fallbacks) < max_attempts, [(s.plan_cycle, s.reason) for s in fallbacks]
     reports = cycle_reports(bag)
     assert {r.cycle for r in reports} == set(range(cycles))
     Processes_stop = type(processes).stop

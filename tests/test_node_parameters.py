@@ -5,29 +5,27 @@ from __future__ import annotations
 from ros_helpers import venv_script
 
 
-def test_a_started_node_refuses_to_change_a_parameter(processes, rcl_node):
-    import rclpy
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import GetParameters, SetParameters
+def test_a_node_refuses_to_change_a_parameter(rcl_node):
+    """The parameters come from the config (nodes.<name>) and are read-only once declared."""
+    from rclpy.parameter import Parameter
 
-    # the planner keeps rclpy's parameter services (the 500 Hz nodes, the oracle and the terrain
-    # node spin on the lean executor, without them)
-    processes.start("planner", [venv_script("lgrhp-planner"), "--ros-args", "-p", "prediction_steps:=3"])
-    get = rcl_node.create_client(GetParameters, "/planner/get_parameters")
-    put = rcl_node.create_client(SetParameters, "/planner/set_parameters")
-    assert get.wait_for_service(timeout_sec=60) and put.wait_for_service(timeout_sec=10)
+    from lgrhp_ros.runtime import declare_parameters
 
-    def call(client, request):
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(rcl_node, future, timeout_sec=20)
-        return future.result()
-
-    values = call(get, GetParameters.Request(names=["prediction_steps", "method"])).values
-    assert [values[0].integer_value, values[1].string_value] == [3, "lgrhp"]  # override, config
-    new = Parameter(name="prediction_steps", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=5))
-    result = call(put, SetParameters.Request(parameters=[new])).results[0]
+    values = declare_parameters(rcl_node, node_name="terrain")
+    assert (values["family"], values["episodes"]) == ("CS1", 1)  # the config's defaults
+    result = rcl_node.set_parameters([Parameter("seed", value=values["seed"] + 2)])[0]
     assert not result.successful and "read-only" in result.reason, result
-    assert call(get, GetParameters.Request(names=["prediction_steps"])).values[0].integer_value == 3
+    assert rcl_node.get_parameter("seed").value == values["seed"]
+
+
+def test_a_node_takes_its_parameters_at_start_up(processes):
+    """--ros-args -p sets a node's parameter (the graph's nodes have no parameter services: the
+    lean executor serves none, so this is the way to set them)."""
+    from ros_helpers import wait_for
+
+    proc = processes.start("terrain", [venv_script("lgrhp-terrain"), "--ros-args", "-p", "seed:=3"])
+    wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
+    assert "published terrain CS1_00003 " in proc.log_path.read_text(), proc.log_path.read_text()
 
 
 def test_a_node_writes_its_profile_when_asked(processes, ros_env, tmp_path):

@@ -54,8 +54,9 @@ def declare_parameters(node, node_name: str | None = None, extra: dict | None = 
     """Declare every parameter the configuration lists for this node (defaults from
     ``nodes.<name>``, plus ``extra`` {name: default} taken from other sections), and return
     {name: value} as overridden by ``--ros-args -p``. All are read-only: a node reads its
-    parameters once, at start-up, so a change at run time would do nothing (``ros2 param set``
-    is refused, saying so)."""
+    parameters once, at start-up, so a change at run time would do nothing (refused, saying so).
+    The graph's nodes spin on the lean executor, without parameter services: ``ros2 param``
+    does not reach them, ``--ros-args -p`` sets them."""
     name = node_name or node.get_name()
     defaults = {**node_defaults(name), **(extra or {})}
     descriptor = ParameterDescriptor(read_only=True, description=f"read at start-up; default: lgrhp.yaml nodes.{name}")
@@ -136,8 +137,8 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
     How it spins: ``lean`` with :class:`lgrhp_ros.executor.LeanExecutor` (the 500 Hz nodes;
     ``batch_period_s`` > 0: waking at most once per that period, for nodes that only listen);
     a node with a ``step()`` method (the planner, whose cycles spin the node themselves) is
-    spun once per 50 ms and stepped after it until ``step()`` returns False; otherwise rclpy's
-    single-threaded executor.
+    spun once per 50 ms (with its own ``spin_once(timeout_s)`` if it has one) and stepped after
+    it until ``step()`` returns False; otherwise rclpy's single-threaded executor.
 
     The node may define ``close()``: it is called once on the way out (after SIGINT or
     SIGTERM too), before the context shuts down, e.g. to finalise a file.
@@ -159,8 +160,9 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
 
             LeanExecutor(node, batch_period_s).spin()
         elif hasattr(node, "step"):
+            spin_once = getattr(node, "spin_once", None) or (lambda timeout_s: rclpy.spin_once(node, timeout_sec=timeout_s))
             while rclpy.ok():
-                rclpy.spin_once(node, timeout_sec=0.05)
+                spin_once(0.05)
                 if not node.step():
                     break
         else:

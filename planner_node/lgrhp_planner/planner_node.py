@@ -37,8 +37,8 @@ from __future__ import annotations
 import sys
 import time
 
-import rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from lgrhp_core.cycle import FAILED, TIMEOUT, CycleReport
 from lgrhp_core.methods import LGRHP, PLANNER_METHODS
@@ -54,6 +54,7 @@ from lgrhp_planner.rhp import RhpLoop
 from lgrhp_planner.to.formulation import baseline, lgrhp
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
+from lgrhp_ros.executor import LeanExecutor
 from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
 
 #: plans are published this long before the time-left limit runs out (DDS delivery) [s]
@@ -64,7 +65,11 @@ class Planner(Node):
     RESEND_PERIOD_S = 0.5
 
     def __init__(self) -> None:
-        super().__init__("planner")
+        # no parameter services: the node spins on the lean executor (rclpy's took ~1 ms for each
+        # of the 50 /clock messages a second, and polls while the oracle answers)
+        super().__init__("planner", start_parameter_services=False, parameter_overrides=[
+            Parameter("start_type_description_service", value=False)])
+        self._executor = None
         p = declare_parameters(self)
         self.method, ph, self.loop_mode, self.sim_mode = p["method"], int(p["prediction_steps"]), p["loop"], p["sim_mode"]
         self.online, self.max_cycles, eps = bool(p["online"]), int(p["max_cycles"]), float(p["eps"])
@@ -133,7 +138,7 @@ class Planner(Node):
             if left <= 0:
                 self.get_logger().error(f"cycle {start.cycle}: no local objective in time")
                 return None, time.perf_counter() - t0
-            rclpy.spin_once(self, timeout_sec=0.002)
+            self.spin_once(0.002)
         msg = self.objectives.pop(start.cycle)
         return conv.objective_from_msg(msg), time.perf_counter() - t0
 
@@ -180,7 +185,7 @@ class Planner(Node):
         pubs = [self.pub_plan, self.pub_report] + ([self.pub_start] if self.method == LGRHP else [])
         while time.monotonic() < end and not (all(RECORDER_NODE in subscriber_names(self, p.topic_name) for p in pubs)
                                               and self._oracle_listens()):
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.spin_once(0.05)
 
     def _oracle_listens(self) -> bool:
         """LG-RHP: a node other than the recorder listens to the cycle starts (the oracle)."""
@@ -297,8 +302,14 @@ class Planner(Node):
     def _sim_now_s(self) -> float:
         """The simulated time now: the node's clock (``use_sim_time``: the last /clock) after
         taking what has arrived."""
-        rclpy.spin_once(self, timeout_sec=0.0)
+        self.spin_once(0.0)
         return self._now_s()
+
+    def spin_once(self, timeout_s: float) -> None:
+        """Take what has arrived and run its callbacks, waiting up to ``timeout_s`` for work."""
+        if self._executor is None:
+            self._executor = LeanExecutor(self)
+        self._executor.spin_once(timeout_s)
 
 
 def main(args: list[str] | None = None) -> None:
