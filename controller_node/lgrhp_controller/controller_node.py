@@ -51,7 +51,7 @@ from rclpy.serialization import deserialize_message
 
 from lgrhp_controller.reference import standing_reference
 from lgrhp_controller.tracking import PlanSchedule
-from lgrhp_controller.tsid import QpInfeasible, WholeBodyController
+from lgrhp_controller.tsid import ControlOutput, QpInfeasible, WholeBodyController
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import EPISODE_DONE, STANDING, STEP_MODE_NAMES, StepStart
@@ -309,12 +309,17 @@ class Controller(Node):
         self.compute_s += compute_s
         self.publish_s += compute_s - (t1 - t0)
         self.ticks += 1
-        if out is None:
-            return
-        com_error_m = math.dist(out.com_w, ref.com_pos_w)
+        # the measured CoM (the QP's model), whether or not the QP solved: a fallen robot's QP may not
+        com_error_m = math.dist(com, ref.com_pos_w)
         fell = com_error_m > self.fall_com_error_m
-        if fell or t - self.last_tracking_t >= self.tracking_period_s - 1e-9:
+        if out is not None and (fell or t - self.last_tracking_t >= self.tracking_period_s - 1e-9):
             self.last_tracking_t = t
+            self._publish_tracking(Time(sec=state.sec, nanosec=state.nanosec), ref, out, compute_s)
+        if out is None and not fell:
+            return
+        if out is None:  # the fall's tracking sample from the measured state (the bag shows it)
+            out = ControlOutput(tau, dv, {}, com, wbc.centroidal_state(self.q, self.v)[6:9],
+                                {f: p for f, (p, _) in soles.items()}, "NOT_SOLVED")
             self._publish_tracking(Time(sec=state.sec, nanosec=state.nanosec), ref, out, compute_s)
         if fell:
             self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {com_error_m:.2f} m "

@@ -157,12 +157,13 @@ class WholeBodyController:
             self._qps[stance] = [self._new_qp(n, n_eq, n_in), False]
         return self._qps[stance]
 
-    @staticmethod
-    def _new_qp(n: int, n_eq: int, n_in: int):
+    def _new_qp(self, n: int, n_eq: int, n_in: int):
         import proxsuite
 
         qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
         qp.settings.eps_abs = 1e-6
+        qp.settings.max_iter = int(self.cfg["qp_max_iterations"])
+        qp.settings.max_iter_in = int(self.cfg["qp_max_inner_iterations"])
         qp.settings.verbose = False
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         return qp

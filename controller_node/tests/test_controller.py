@@ -176,3 +176,23 @@ def test_update_state_then_compute_equals_compute(wbc):
     a = wbc.compute(q, v, ref, state_updated=True)
     b = wbc.compute(q, v, ref)
     np.testing.assert_allclose(a.tau, b.tau, atol=1e-6)
+
+
+def test_the_qp_solve_is_capped_and_a_capped_solve_is_not_a_solution():
+    """ProxSuite's iteration caps (controller.qp_max_iterations, qp_max_inner_iterations) bound
+    every solve; a solve stopped by them is reported as infeasible, never used as torques."""
+    from lgrhp_controller.tsid import QpInfeasible
+
+    rng = np.random.default_rng(1)
+    capped = WholeBodyController()
+    q = capped.talos.q_reference.copy()
+    q[7:] += rng.normal(0, 0.03, capped.na)
+    v = rng.normal(0, 0.1, capped.nv)
+    soles, com = capped.update_state(q, v)
+    ref = standing_reference(com + np.array([0.03, -0.02, 0.0]), soles, capped.weight_n)
+    normal = WholeBodyController()
+    out = normal.compute(q, v, ref)  # the config's caps: solved
+    assert "SOLVED" in out.qp_status and np.all(np.isfinite(out.tau))
+    capped.cfg = dict(capped.cfg, qp_max_iterations=1, qp_max_inner_iterations=1)
+    with pytest.raises(QpInfeasible, match="MAX_ITER"):
+        capped.compute(q, v, ref, state_updated=True)

@@ -139,6 +139,10 @@ controller:
   # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
   # (CasADi's SX virtual machine, ~10x slower; also what runs when no C compiler is found)
   qp_function: compiled
+  # ProxSuite's iteration caps per solve (warm-started ticks take 1-10 iterations; uncapped, a
+  # fallen robot's QP once kept the solver going for minutes): a capped solve counts as unsolved
+  qp_max_iterations: 1000
+  qp_max_inner_iterations: 100
   swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing
   landing_depth_m: 0.01                # the swing aims this far into the landing surface (sure touch-down)
 
