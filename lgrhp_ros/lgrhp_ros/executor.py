@@ -12,13 +12,13 @@ callback groups, services or clients: a node with services or clients is refused
 SIGTERM wake it through rclpy's signal guard condition and end ``spin`` with
 :class:`rclpy.executors.ExternalShutdownException`, as ``rclpy.spin`` does.
 
-``batch_period_s`` > 0 (the recorder, the scene): after each wake-up the executor sleeps that
-long, so that it wakes at most 1 / batch_period_s times a second and takes what came meanwhile
-from the subscriptions' queues (their QoS depth must hold a period's messages); when it stops
-it takes what is still queued. Each wake-up
-costs a wait set round trip through the middleware, about as much as a message's callback, and
-a node that answers nobody need not wake for every one of the 1000 messages a second of the
-500 Hz loop. Its timers run up to one period late.
+``batch_period_s`` > 0 (the nodes that only listen: recorder, scene, terrain node): after each
+wake-up the executor sleeps that long, so that it wakes at most 1 / batch_period_s times a second
+and takes what came meanwhile from the subscriptions' queues (their QoS depth must hold a
+period's messages); when it stops it takes what is still queued. Each wake-up costs a wait set
+round trip through the middleware, about as much as a message's callback, and a node that
+answers nobody need not wake for every one of the 1000 messages a second of the 500 Hz loop.
+Its timers run up to one period late.
 
 It uses rclpy's own binding layer (``rclpy_implementation``), as rclpy's executors do; the
 rclpy version is pinned in the lock file.
@@ -112,15 +112,9 @@ class LeanExecutor:
                     tmr.handle.call_timer()
                     tmr.callback()
         for pointer in ready_subs:
-            handle, sub = self._subs_by_pointer[pointer]
-            message_only = sub._callback_type is _MESSAGE_ONLY
             # up to MAX_TAKEN queued messages: a busy subscriber (the recorder) needs fewer waits,
             # and its timers still run when messages come faster than it takes them
-            for _ in range(MAX_TAKEN):
-                taken = handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
-                sub.callback(taken[0]) if message_only else sub.callback(*taken)
+            self._take(*self._subs_by_pointer[pointer], MAX_TAKEN)
         if ready_guards:
             for gc in self._guards:
                 if gc.handle.pointer in ready_guards and gc.callback is not None:
@@ -128,19 +122,26 @@ class LeanExecutor:
         for w in ready_waitables:
             _run(w.execute(w.take_data()))
 
+    @staticmethod
+    def _take(handle, sub, limit: int | None) -> None:
+        """Run ``sub``'s callback on up to ``limit`` of its queued messages (None: all)."""
+        message_only = sub._callback_type is _MESSAGE_ONLY
+        taken_count = 0
+        while limit is None or taken_count < limit:
+            taken = handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                break
+            sub.callback(taken[0]) if message_only else sub.callback(*taken)
+            taken_count += 1
+
     def _drain(self) -> None:
         """Take and handle every message still queued (a batching node stopped while it slept:
         what came in its last period is not lost)."""
         for handle, sub in zip(self._sub_handles, self._subs):
-            message_only = sub._callback_type is _MESSAGE_ONLY
-            while True:
-                try:
-                    taken = handle.take_message(sub.msg_type, sub.raw)
-                except Exception:  # noqa: BLE001 - the subscription is gone: nothing more to take
-                    break
-                if taken is None:
-                    break
-                sub.callback(taken[0]) if message_only else sub.callback(*taken)
+            try:
+                self._take(handle, sub, None)
+            except Exception:  # noqa: BLE001 - the node is being stopped: what cannot be taken is gone
+                continue
 
     def spin(self) -> None:
         """Run callbacks until the context shuts down (or a callback raises)."""

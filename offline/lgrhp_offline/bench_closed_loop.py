@@ -99,6 +99,10 @@ def stand(seconds: float, work: Path) -> dict:
             "real_time_factor": sim_rtf(work / "stand" / "logs" / "sim.log")}
 
 
+#: the longest one benchmark run may take [s of wall time] (a CS1 walk takes 40-90 s)
+RUN_WALL_LIMIT_S = 900
+
+
 def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     """One ./lgrhp run of the whole episode, summarised from its bag."""
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
@@ -107,7 +111,9 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     name = f"{family}_{seed:05d}_{method}_{mode}"
     cmd = [sys.executable, "-P", "-m", "lgrhp_cli", "run", "--family", family, "--seed", str(seed), "--cycles", "0",
            "--method", method, "--prediction-steps", str(paper_baseline_steps(family)), "--sim-mode", mode,
-           "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name)]
+           "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name),
+           # a run that hangs (a controller once did, after a fall) is stopped and shows what it walked
+           "--duration", str(RUN_WALL_LIMIT_S)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     bag = work / "bags" / name
     summary = tracking_summary(bag) if bag.exists() else {}
