@@ -36,6 +36,7 @@ SECTIONS = {
     "bags": ("Bag tools against bag size (bag info, bag play)", BENCHMARK_DIR / "bags.md"),
     "oracle": ("Oracle inference time per cycle", BENCHMARK_DIR / "oracle.md"),
     "controller": ("Controller tick in one process", BENCHMARK_DIR / "controller.md"),
+    "messaging": ("Simulator <-> controller messaging (typed messages against the byte codec)", BENCHMARK_DIR / "messaging.md"),
 }
 
 

@@ -24,3 +24,18 @@ def test_a_run_into_another_folder_leaves_the_page_alone(tmp_path, monkeypatch):
     assert not page.exists()
     results.publish("planner", "| p |", "./lgrhp bench planner", tmp_path / "benchmarks")
     assert "| p |" in page.read_text()
+
+
+def test_the_messaging_benchmark_runs_both_modes_between_two_processes(tmp_path):
+    """./lgrhp bench messaging, tiny: two real processes on a leased domain exchange states and
+    commands typed and as bytes, and the table has each side's CPU per round trip."""
+    import json
+
+    from lgrhp_offline import bench_messaging
+
+    assert bench_messaging.main(["--rounds", "200", "--warmup", "20", "--pairs", "1", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "messaging.json").read_text())
+    assert [r["mode"] for r in data["runs"]] == ["typed", "bytes"]
+    for run in data["runs"]:
+        assert run["sim_cpu_us"] > 0 and run["controller_cpu_us"] > 0 and run["wall_us"] > 0, run
+    assert "| median | bytes |" in (tmp_path / "messaging.md").read_text()

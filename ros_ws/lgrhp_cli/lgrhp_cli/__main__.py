@@ -273,11 +273,12 @@ BENCHMARKS = {
     "bags": "bag info and bag play on bags of 100 MB and 1 GB: time from the summary and by scanning, player memory",
     "oracle": "the oracle's inference time per cycle (features + network), median to p99, per family",
     "controller": "the controller's tick in one process, per contact mode, compiled against interpreted QP function",
+    "messaging": "the simulator <-> controller messages alone between two processes: typed against the byte codec",
 }
 #: the module behind each benchmark (its main(argv))
 BENCHMARK_MODULES = {"planner": "bench_planner", "closed-loop": "bench_closed_loop", "soak": "bench_soak",
                      "sim": "bench_sim", "bags": "bench_bags", "oracle": "bench_oracle",
-                     "controller": "bench_controller"}
+                     "controller": "bench_controller", "messaging": "bench_messaging"}
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
