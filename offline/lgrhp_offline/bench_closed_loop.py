@@ -15,7 +15,9 @@ deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, t
 real-time factor, the controller's wall time per tick (in brackets, from its log: publishing the
 command, and the tick's CPU time; the rest of the wall time the tick waited for a core); next to
 it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the same terrain
-(``oracle_node/data/evaluation/cycles.csv``).
+(``oracle_node/data/evaluation/cycles.csv``), and the machine's speed just before the run (10^7
+pure-Python additions, as ``./lgrhp bench controller``: on a shared machine it changes by the
+hour, and the timings with it).
 
 Results: ``benchmarks/closed_loop.{md,json}``. Each finished run is stored at
 once, so an interrupted benchmark resumes where it stopped (``--fresh`` starts over). Run it on
@@ -26,7 +28,9 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -103,18 +107,37 @@ def stand(seconds: float, work: Path) -> dict:
 RUN_WALL_LIMIT_S = 900
 
 
+def _run_with_limit(cmd: list[str], limit_s: float) -> subprocess.CompletedProcess:
+    """Run ``cmd`` (its own process group); after ``limit_s`` of wall time (a run that hangs, as
+    a controller once did after a fall) the group gets SIGTERM (the launcher stops its nodes) and
+    the result says so, with exit code 124."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=limit_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            out, err = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, err = proc.communicate()
+        stopped = f"\nrun STOPPED: still running after {limit_s:.0f} s of wall time"
+        return subprocess.CompletedProcess(cmd, 124, (out or "") + stopped, err)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
 def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     """One ./lgrhp run of the whole episode, summarised from its bag."""
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
     from lgrhp_offline.analysis import loop_summary, node_cpu_times, tracking_summary
+    from lgrhp_offline.bench_controller import python_loop_s
 
     name = f"{family}_{seed:05d}_{method}_{mode}"
+    machine_s = python_loop_s()  # the machine's speed just before the run (it changes by the hour)
     cmd = [sys.executable, "-P", "-m", "lgrhp_cli", "run", "--family", family, "--seed", str(seed), "--cycles", "0",
            "--method", method, "--prediction-steps", str(paper_baseline_steps(family)), "--sim-mode", mode,
-           "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name),
-           # a run that hangs (a controller once did, after a fall) is stopped and shows what it walked
-           "--duration", str(RUN_WALL_LIMIT_S)]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+           "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name)]
+    proc = _run_with_limit(cmd, RUN_WALL_LIMIT_S)
     bag = work / "bags" / name
     summary = tracking_summary(bag) if bag.exists() else {}
     loop = loop_summary(bag) if bag.exists() else {"planned": 0, "on_time": 0, "timeouts": 0, "failed": 0, "fallbacks": []}
@@ -129,6 +152,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
             "controller_tick_ms": controller_tick_ms(work / name / "logs" / "controller.log"),
             "node_cpu_s": {node: cpu for node, (cpu, _) in node_cpu_times(work / name / "logs").items()},
+            "machine_probe_s": machine_s,
             "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],
             "failed_cycles": loop["failed"], "fallbacks": len(loop["fallbacks"]),
             "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
@@ -151,12 +175,12 @@ def _pct(a: int, b: int) -> str:
 def table(rows: list[dict], offline: dict) -> str:
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
              "window walked | fell | CoM RMS | worst landing | real-time factor | controller tick (publishing; on a core) | "
-             "offline on time |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "offline on time | machine |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["case"] == "stand":
             lines.append(f"| stand (sim + controller) | - | synchronized | {r['exit']} | - | - | - | - | - | - | - | - | "
-                         f"{r['real_time_factor']:.2f} | - | - |")
+                         f"{r['real_time_factor']:.2f} | - | - | - |")
             continue
         on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
         tick, publish, cpu = (list(r.get("controller_tick_ms", ())) + [float("nan")] * 3)[:3]
@@ -166,8 +190,14 @@ def table(rows: list[dict], offline: dict) -> str:
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
             f"{'yes' if crossed(r) else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
-            f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} |")
+            f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} | "
+            f"{_machine(r)} |")
     return "\n".join(lines)
+
+
+def _machine(run: dict) -> str:
+    """The machine's speed before the run: 10^7 pure-Python additions [s] (older runs: -)."""
+    return f"{run['machine_probe_s']:.2f} s" if run.get("machine_probe_s") else "-"
 
 
 def totals(rows: list[dict], offline: dict) -> str:
