@@ -8,14 +8,12 @@ import pytest
 
 def test_lean_executor_runs_timers_subscriptions_and_new_timers(rcl_node):
     import rclpy
-    from rclpy.parameter import Parameter
     from std_msgs.msg import Float64
 
-    from lgrhp_ros.executor import LeanExecutor
+    from lgrhp_ros.executor import LeanExecutor, lean_node_options
 
     # as the sim and controller nodes: no parameter or type-description services
-    node = rclpy.create_node("lgrhp_lean_test", start_parameter_services=False, parameter_overrides=[
-        Parameter("start_type_description_service", value=False)])
+    node = rclpy.create_node("lgrhp_lean_test", **lean_node_options())
     pub = node.create_publisher(Float64, "/lgrhp_test/lean", 10)
     received, late_ticks = [], []
     count = iter(range(1000))
@@ -53,16 +51,14 @@ def test_a_batching_executor_wakes_once_per_period_and_loses_no_message(ros_env)
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.parameter import Parameter
     from std_msgs.msg import Float64
 
-    from lgrhp_ros.executor import LeanExecutor
+    from lgrhp_ros.executor import LeanExecutor, lean_node_options
 
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        listener = rclpy.create_node("lgrhp_batch_listener", context=context, start_parameter_services=False,
-                                     parameter_overrides=[Parameter("start_type_description_service", value=False)])
+        listener = rclpy.create_node("lgrhp_batch_listener", context=context, **lean_node_options())
         talker = rclpy.create_node("lgrhp_batch_talker", context=context)
         received = []
         listener.create_subscription(Float64, "/lgrhp_test/batch", lambda m: received.append(m.data), 1000)

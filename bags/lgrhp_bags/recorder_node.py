@@ -17,11 +17,11 @@ from pathlib import Path
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from lgrhp_bags.msgdefs import UnknownMessageTypeError, full_definition, message_class
 from lgrhp_bags.writer import BagWriter
+from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node
 
 
@@ -47,8 +47,7 @@ def qos_yaml(profile) -> str:
 class Recorder(Node):
     def __init__(self) -> None:
         # no parameter services, so that the lean executor can spin it (1500 messages/s at 500 Hz)
-        super().__init__(RECORDER_NODE, start_parameter_services=False, parameter_overrides=[
-            Parameter("start_type_description_service", value=False)])
+        super().__init__(RECORDER_NODE, **lean_node_options())
         p = declare_parameters(self)
         name = p["bag_name"] or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
         period, flush = float(p["discovery_period_s"]), float(p["flush_period_s"])

@@ -36,7 +36,6 @@ timing ``standing_budget_s``, ``fallback_stand_s``, ``max_attempts``, ``verdict_
 """
 from __future__ import annotations
 
-import array
 import math
 import sys
 import time
@@ -46,7 +45,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from lgrhp_controller.reference import standing_reference
@@ -62,14 +60,9 @@ from lgrhp_msgs.msg import CentroidalPlan, CycleReport, JointCommand, RobotState
 from lgrhp_msgs.msg import StepStart as StepStartMsg
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import conversions as conv
-from lgrhp_ros import topics
+from lgrhp_ros import topics, wire
+from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names
-from lgrhp_ros.wire import FixedLayout
-
-#: the JointCommand arrays that change every tick (names, kp and kd stay)
-COMMAND_FIELDS = ("effort_ff", "position", "velocity")
-#: RobotState's arrays
-STATE_FIELDS = ("joint_position", "joint_velocity", "joint_effort", "base_pose", "base_twist")
 
 
 class MeasuredState(NamedTuple):
@@ -86,8 +79,7 @@ class MeasuredState(NamedTuple):
 class Controller(Node):
     def __init__(self) -> None:
         # no parameter services: the lean executor spins it (500 state messages per second)
-        super().__init__("controller", start_parameter_services=False, parameter_overrides=[
-            Parameter("start_type_description_service", value=False)])
+        super().__init__("controller", **lean_node_options())
         cfg = load_config()["controller"]
         # the loop's timing and the command latency: the controller section's values unless set
         p = declare_parameters(self, extra={**cfg["loop"], "command_latency_periods": int(cfg["command_latency_periods"])})
@@ -138,19 +130,10 @@ class Controller(Node):
         self.create_subscription(TerrainMsg, topics.TERRAIN, self.on_terrain, topics.latched_qos())
         # wall-clock timer: a synchronized wait for a planner that never answers ends by its timeout
         self.create_timer(0.2, self._release_waiting)
-        self.cmd = JointCommand()
-        self.cmd.name = list(self.names)
-        self.cmd.kp = self.wbc.joint_kp.tolist()
-        self.cmd.kd = self.wbc.joint_kd.tolist()
-        for field in COMMAND_FIELDS:
-            setattr(self.cmd, field, array.array("d", bytes(8 * len(self.names))))
-        self.cmd_layout = FixedLayout(self.cmd, COMMAND_FIELDS)  # every command is published as its bytes
-        state = RobotState()
-        state.header.frame_id = "world"
-        state.joint_names = list(self.names)
-        for field, n in zip(STATE_FIELDS, (self.wbc.na, self.wbc.na, self.wbc.na, 7, 6)):
-            setattr(state, field, array.array("d", bytes(8 * n)))
-        self.state_layout = FixedLayout(state, STATE_FIELDS)  # the simulator's states, in the model's order
+        # every command is published as its bytes (names, kp and kd fixed); the simulator's
+        # states in the model's joint order are read off theirs
+        self.cmd_layout = wire.joint_command_layout(self.names, self.wbc.joint_kp, self.wbc.joint_kd)
+        self.state_layout = wire.robot_state_layout(self.names)
         self.tracking_msg = TrackingError()
         self.tracking_msg.header.frame_id = "world"
         self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints; "
@@ -356,7 +339,7 @@ class Controller(Node):
     def _command(self, state: MeasuredState, tau: np.ndarray, dv: np.ndarray) -> None:
         # PD targets where this state's acceleration leads by the end of the period the command is for
         position, velocity = self.wbc.joint_targets(self.q, self.v, dv, (1 + self.latency_periods) * self.period_s)
-        arrays = dict(zip(COMMAND_FIELDS, (tau, position, velocity)))
+        arrays = dict(zip(self.cmd_layout.fields, (tau, position, velocity)))
         stamp_ns = state.sec * 1_000_000_000 + state.nanosec
         # the first state also gets the commands for the periods before the latency is filled
         first = self.latency_periods if self.ticks == 0 else 0

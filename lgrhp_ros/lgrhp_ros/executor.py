@@ -36,6 +36,16 @@ MAX_TAKEN = 20
 WAIT_TIMEOUT_S = 0.1
 
 
+def lean_node_options() -> dict:
+    """Keyword arguments for a node the lean executor spins: no parameter services (it serves
+    none; parameters are set at start-up with ``--ros-args -p``) and no type-description
+    service, whose waitables would cost every wake-up."""
+    from rclpy.parameter import Parameter
+
+    return {"start_parameter_services": False,
+            "parameter_overrides": [Parameter("start_type_description_service", value=False)]}
+
+
 class LeanExecutor:
     """Spins one rclpy node (subscriptions, timers, guard conditions, waitables)."""
 

@@ -22,9 +22,14 @@ template. Alignment padding is zeroed in what ``encode`` writes and not compared
 """
 from __future__ import annotations
 
+import array
 import struct
 
 import numpy as np
+
+#: RobotState's float64 arrays, and JointCommand's
+STATE_FIELDS = ("joint_position", "joint_velocity", "joint_effort", "base_pose", "base_twist")
+COMMAND_FIELDS = ("effort_ff", "position", "velocity", "kp", "kd")
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 _ENCAPSULATION = 4  # the CDR header (representation id, options) before the payload
@@ -132,3 +137,36 @@ class FixedLayout:
         sec, nanosec = _STAMP.unpack_from(data, self.stamp_offset)
         arrays = {f: np.frombuffer(data, "<f8", self.sizes[f], self.offsets[f]) for f in self.fields}
         return sec, nanosec, arrays
+
+
+def _zeros(n: int) -> array.array:
+    return array.array("d", bytes(8 * n))
+
+
+def robot_state_layout(joint_names: list[str], frame_id: str = "world") -> FixedLayout:
+    """The layout of a RobotState naming ``joint_names`` in this order (what the simulator sends)."""
+    from lgrhp_msgs.msg import RobotState
+
+    template = RobotState()
+    template.header.frame_id = frame_id
+    template.joint_names = list(joint_names)
+    nj = len(joint_names)
+    for field, n in zip(STATE_FIELDS, (nj, nj, nj, 7, 6)):
+        setattr(template, field, _zeros(n))
+    return FixedLayout(template, STATE_FIELDS)
+
+
+def joint_command_layout(joint_names: list[str], kp=None, kd=None) -> FixedLayout:
+    """The layout of a JointCommand naming ``joint_names`` in this order. With ``kp`` and ``kd``
+    ((nj,) each) they are part of the template and only effort_ff, position and velocity vary
+    (the sender's, whose gains are fixed); without, all five arrays vary (the receiver's)."""
+    from lgrhp_msgs.msg import JointCommand
+
+    template = JointCommand()
+    template.name = list(joint_names)
+    for field in COMMAND_FIELDS:
+        setattr(template, field, _zeros(len(joint_names)))
+    if kp is None:
+        return FixedLayout(template, COMMAND_FIELDS)
+    template.kp, template.kd = (array.array("d", np.asarray(g, float).tobytes()) for g in (kp, kd))
+    return FixedLayout(template, COMMAND_FIELDS[:3])

@@ -31,8 +31,6 @@ from lgrhp_offline.paths import BENCHMARK_DIR
 from lgrhp_offline.results import write_table
 
 STATE_TOPIC, COMMAND_TOPIC = "/lgrhp_bench/robot_state", "/lgrhp_bench/joint_command"
-STATE_FIELDS = ("joint_position", "joint_velocity", "joint_effort", "base_pose", "base_twist")
-COMMAND_FIELDS = ("effort_ff", "position", "velocity")
 MODES = ("typed", "bytes")
 
 
@@ -41,44 +39,32 @@ def _cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def _templates(names: list[str]):
-    """(RobotState, JointCommand) templates with Talos's joints (float arrays zero)."""
-    from lgrhp_msgs.msg import JointCommand, RobotState
-
-    state = RobotState()
-    state.header.frame_id = "world"
-    state.joint_names = names
-    for field, n in zip(STATE_FIELDS, (len(names), len(names), len(names), 7, 6)):
-        setattr(state, field, array.array("d", bytes(8 * n)))
-    command = JointCommand()
-    command.name = names
-    for field in ("effort_ff", "position", "velocity", "kp", "kd"):
-        setattr(command, field, array.array("d", bytes(8 * len(names))))
-    return state, command
-
-
 def run_side(role: str, mode: str, rounds: int, warmup: int) -> dict:
     """One process's side of the exchange; returns its measurements."""
     import rclpy
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
+    from rclpy.serialization import deserialize_message
 
     from lgrhp_core.talos import load_talos
     from lgrhp_msgs.msg import JointCommand, RobotState
     from lgrhp_ros import topics
-    from lgrhp_ros.executor import LeanExecutor
-    from lgrhp_ros.wire import FixedLayout
+    from lgrhp_ros.executor import LeanExecutor, lean_node_options
+    from lgrhp_ros.wire import COMMAND_FIELDS, STATE_FIELDS, joint_command_layout, robot_state_layout
 
     model = load_talos().model
     names = [model.names[i] for i in range(2, model.njoints)]
     rng = np.random.default_rng(0)
     x = rng.normal(size=len(names))
-    state, command = _templates(names)
-    state_layout, command_layout = FixedLayout(state, STATE_FIELDS), FixedLayout(command, COMMAND_FIELDS)
+    # as the nodes: the controller sends with its (here zero) gains fixed, the simulator reads all five arrays
+    state_layout = robot_state_layout(names)
+    sent_layout = joint_command_layout(names, kp=np.zeros(len(names)), kd=np.zeros(len(names)))
+    read_layout = joint_command_layout(names)
+    # the typed side's messages: the same templates, as messages
+    state = deserialize_message(bytes(state_layout.template), RobotState)
+    command = deserialize_message(bytes(sent_layout.template), JointCommand)
     raw = mode == "bytes"
     rclpy.init()
-    node = Node(f"bench_{role}", start_parameter_services=False,
-                parameter_overrides=[Parameter("start_type_description_service", value=False)])
+    node = Node(f"bench_{role}", **lean_node_options())
     qos = topics.stream_qos()
     count, marks = [0], {}
     total = warmup + rounds
@@ -104,7 +90,7 @@ def run_side(role: str, mode: str, rounds: int, warmup: int) -> dict:
 
         def on_command(msg) -> None:
             if raw:
-                arrays = command_layout.decode(msg)[2]
+                arrays = read_layout.decode(msg)[2]
                 np.array([arrays[f] for f in COMMAND_FIELDS])
             else:
                 np.array([np.asarray(getattr(msg, f)) for f in ("effort_ff", "position", "velocity", "kp", "kd")])
@@ -129,10 +115,10 @@ def run_side(role: str, mode: str, rounds: int, warmup: int) -> dict:
             if raw:
                 sec, nanosec, a = state_layout.decode(msg)
                 np.concatenate((a["base_pose"], a["joint_position"]))
-                pub.publish(command_layout.encode(sec, nanosec, dict(zip(COMMAND_FIELDS, (x, x, x)))))
+                pub.publish(sent_layout.encode(sec, nanosec, dict(zip(sent_layout.fields, (x, x, x)))))
             else:
                 np.concatenate((np.asarray(msg.base_pose), np.asarray(msg.joint_position)))
-                for field in COMMAND_FIELDS:
+                for field in sent_layout.fields:
                     setattr(command, field, array.array("d", x.tobytes()))
                 command.header.stamp = msg.header.stamp
                 pub.publish(command)

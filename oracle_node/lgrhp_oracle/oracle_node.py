@@ -19,7 +19,6 @@ from pathlib import Path
 
 import torch
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from lgrhp_core.stance import initial_start
 from lgrhp_core.terrain import TerrainError
@@ -29,6 +28,7 @@ from lgrhp_oracle.model import CHECKPOINT_DIR, CheckpointError, checkpoint_for_t
 from lgrhp_oracle.predict import predict_objective
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
+from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import declare_parameters, run_node
 
 
@@ -36,8 +36,7 @@ class OracleNode(Node):
     def __init__(self) -> None:
         # no parameter services: the lean executor spins it (each of the 50 /clock messages a
         # second cost rclpy's executor ~1 ms here)
-        super().__init__("oracle", start_parameter_services=False, parameter_overrides=[
-            Parameter("start_type_description_service", value=False)])
+        super().__init__("oracle", **lean_node_options())
         torch.set_num_threads(1)  # shares the cores with the solver and the simulator
         p = declare_parameters(self)
         self.checkpoint = p["checkpoint"]

@@ -38,7 +38,6 @@ import sys
 import time
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from lgrhp_core.cycle import FAILED, TIMEOUT, CycleReport
 from lgrhp_core.methods import LGRHP, PLANNER_METHODS
@@ -54,7 +53,7 @@ from lgrhp_planner.rhp import RhpLoop
 from lgrhp_planner.to.formulation import baseline, lgrhp
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
-from lgrhp_ros.executor import LeanExecutor
+from lgrhp_ros.executor import LeanExecutor, lean_node_options
 from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
 
 #: plans are published this long before the time-left limit runs out (DDS delivery) [s]
@@ -67,8 +66,7 @@ class Planner(Node):
     def __init__(self) -> None:
         # no parameter services: the node spins on the lean executor (rclpy's took ~1 ms for each
         # of the 50 /clock messages a second, and polls while the oracle answers)
-        super().__init__("planner", start_parameter_services=False, parameter_overrides=[
-            Parameter("start_type_description_service", value=False)])
+        super().__init__("planner", **lean_node_options())
         self._executor = None
         p = declare_parameters(self)
         self.method, ph, self.loop_mode, self.sim_mode = p["method"], int(p["prediction_steps"]), p["loop"], p["sim_mode"]

@@ -22,7 +22,6 @@ import numpy as np
 from geometry_msgs.msg import Point, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -32,6 +31,7 @@ from lgrhp_msgs.msg import CentroidalPlan, CycleReport
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import topics
 from lgrhp_ros.conversions import PlanMessageError, plan_from_msg, quat_xyzw, report_from_msg, stamp_to_s, terrain_from_msg
+from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import SCENE_NODE, declare_parameters, run_node
 from lgrhp_sim import scene
 
@@ -130,8 +130,7 @@ class SceneNode(Node):
     def __init__(self) -> None:
         # no parameter services: the lean executor spins it (its 200 state messages per second
         # through rclpy's executor took CPU the simulator and the controller needed)
-        super().__init__(SCENE_NODE, start_parameter_services=False,
-                         parameter_overrides=[Parameter("start_type_description_service", value=False)])
+        super().__init__(SCENE_NODE, **lean_node_options())
         p = declare_parameters(self)
         self.figure = scene.RobotFigure()
         names = self.figure.model.names

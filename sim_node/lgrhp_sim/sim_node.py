@@ -60,7 +60,6 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -70,15 +69,13 @@ from lgrhp_core.config import load_config
 from lgrhp_core.terrain import Terrain, TerrainError
 from lgrhp_msgs.msg import JointCommand, RobotState
 from lgrhp_msgs.msg import Terrain as TerrainMsg
-from lgrhp_ros import topics
+from lgrhp_ros import topics, wire
 from lgrhp_ros.conversions import stamp_to_s, terrain_from_msg
+from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subscriber_names
-from lgrhp_ros.wire import FixedLayout
 from lgrhp_sim.mujoco_model import sim_config
 
 MODES = ("synchronized", "realtime")
-#: RobotState's arrays, in the order publish_state fills them
-STATE_FIELDS = ("joint_position", "joint_velocity", "joint_effort", "base_pose", "base_twist")
 
 
 class CommandError(ValueError):
@@ -88,7 +85,7 @@ class CommandError(ValueError):
 class CommandMapper:
     """Maps JointCommand fields (by name) onto arrays in the simulator's joint order."""
 
-    FIELDS = ("effort_ff", "position", "velocity", "kp", "kd")
+    FIELDS = wire.COMMAND_FIELDS
 
     def __init__(self, joint_names: list[str]) -> None:
         self.joint_names = list(joint_names)
@@ -96,17 +93,7 @@ class CommandMapper:
         self._names: list[str] | None = None
         self._perm: np.ndarray | None = None
 
-    def layout(self, frame_id: str = "") -> FixedLayout:
-        """The CDR layout of a command naming the joints in the simulator's order (what the
-        controller sends): its bytes are read without building a message."""
-        template = JointCommand()
-        template.header.frame_id = frame_id
-        template.name = self.joint_names
-        for field in self.FIELDS:
-            setattr(template, field, array.array("d", bytes(8 * len(self.joint_names))))
-        return FixedLayout(template, self.FIELDS)
-
-    def from_bytes(self, data, layout: FixedLayout) -> tuple[float, tuple[np.ndarray, ...]]:
+    def from_bytes(self, data, layout: wire.FixedLayout) -> tuple[float, tuple[np.ndarray, ...]]:
         """(stamp [s], (effort_ff, position, velocity, kp, kd)) of a command's CDR bytes; raises
         CommandError."""
         decoded = layout.decode(data)
@@ -162,8 +149,7 @@ class SimNode(Node):
     def __init__(self) -> None:
         # no parameter / type-description services: every waitable of the node costs the
         # executor time on each of the 500 commands per second
-        super().__init__("sim", start_parameter_services=False, parameter_overrides=[
-            Parameter("start_type_description_service", value=False)])
+        super().__init__("sim", **lean_node_options())
         p = declare_parameters(self, extra={"control_period_s": float(load_config()["controller"]["control_period_s"])})
         self.control_period_s = float(p["control_period_s"])
         self.mode, self.duration_s, terrain_file = p["mode"], float(p["duration_s"]), p["terrain_file"]
@@ -203,7 +189,7 @@ class SimNode(Node):
         self.pub_rtf = publisher(Float64, topics.REAL_TIME_FACTOR)
         # raw: a command in the simulator's joint order is read off its bytes (lgrhp_ros.wire)
         self.create_subscription(JointCommand, topics.JOINT_COMMAND, self.on_command, reliable, raw=True)
-        self._msgs = {"state": RobotState(), "clock": Clock(), "joints": JointState(), "base": Odometry(),
+        self._msgs = {"clock": Clock(), "joints": JointState(), "base": Odometry(),
                       "wrench": {LEFT: WrenchStamped(), RIGHT: WrenchStamped()}}
         self._time_msg = Time
         self._feet = (LEFT, RIGHT)
@@ -262,17 +248,12 @@ class SimNode(Node):
         self.sim = TalosSim(terrain)
         self.terrain_name = terrain.name
         self.mapper = CommandMapper(self.sim.joint_names)
-        self.command_layout = self.mapper.layout()
+        # a command naming the joints in the simulator's order (the controller's) is read off its bytes
+        self.command_layout = wire.joint_command_layout(self.sim.joint_names)
         base_link = self.sim.model.body(1).name
         js = self._msgs["joints"]
         js.name = list(self.sim.joint_names)
-        state = self._msgs["state"]
-        state.header.frame_id = "world"
-        state.joint_names = list(self.sim.joint_names)
-        nj = len(self.sim.joint_names)
-        for field, n in zip(STATE_FIELDS, (nj, nj, nj, 7, 6)):
-            setattr(state, field, array.array("d", bytes(8 * n)))
-        self.state_layout = FixedLayout(state, STATE_FIELDS)  # every state is published as its bytes
+        self.state_layout = wire.robot_state_layout(self.sim.joint_names)  # every state is published as its bytes
         base = self._msgs["base"]
         base.header.frame_id, base.child_frame_id = "world", base_link
         sole_frames = load_config()["robot"]["sole_frames"]
@@ -316,7 +297,7 @@ class SimNode(Node):
         q, v = sim.state()
         torques = sim.applied_torques()
         self.pub_state.publish(self.state_layout.encode(stamp.sec, stamp.nanosec, dict(zip(
-            STATE_FIELDS, (q[7:], v[6:], torques, q[:7], v[:6])))))
+            wire.STATE_FIELDS, (q[7:], v[6:], torques, q[:7], v[:6])))))
         # the controller takes robot_state only; the standard messages follow at
         # auxiliary_period_s (every control period they would cost the loop ~0.3 ms)
         if t < self.next_auxiliary_s - 1e-9:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import sys
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from lgrhp_core.cycle import EPISODE_DONE, FAILED
 from lgrhp_core.terrain import Terrain, TerrainError
@@ -26,6 +25,7 @@ from lgrhp_msgs.msg import CycleReport, StepStart
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import topics
 from lgrhp_ros.conversions import terrain_to_msg
+from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import TERRAIN_NODE, declare_parameters, run_node
 
 #: after the last episode's last report: let the recorder take it before the graph stops [s]
@@ -42,8 +42,7 @@ class TerrainNode(Node):
     def __init__(self) -> None:
         # no parameter services: the lean executor spins it, waking at most every BATCH_PERIOD_S
         # (while walking it only hears the 50 Hz /clock, which cost rclpy's executor ~1 ms each)
-        super().__init__(TERRAIN_NODE, start_parameter_services=False, parameter_overrides=[
-            Parameter("start_type_description_service", value=False)])
+        super().__init__(TERRAIN_NODE, **lean_node_options())
         p = declare_parameters(self)
         self.file, self.family, self.seed, self.num_steps = p["terrain_file"], p["family"], int(p["seed"]), int(p["num_steps"])
         self.episodes, self.episode_cycles = int(p["episodes"]), int(p["episode_cycles"])
