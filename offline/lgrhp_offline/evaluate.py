@@ -239,7 +239,8 @@ def evaluate_terrain(task: tuple) -> dict:
     from lgrhp_core.terrain import Terrain
     from lgrhp_core.terrain_gen import episode_window
     from lgrhp_oracle.model import checkpoint_path, load_oracle, oracle_family
-    from lgrhp_oracle.predict import oracle_provider
+    from lgrhp_oracle.predict import candidate_provider, oracle_provider
+    from lgrhp_planner.lookahead import CheckedLoop
     from lgrhp_planner.rhp import RhpLoop, perfect_objective_provider
     from lgrhp_planner.to.formulation import baseline, lgrhp
 
@@ -256,10 +257,14 @@ def evaluate_terrain(task: tuple) -> dict:
     if start is None:
         return result
     loops = []
-    to_lg = lgrhp().built() if {methods.LGRHP, methods.LGRHP_PERFECT} & set(wanted) else None
-    if methods.LGRHP in wanted:
+    to_lg = lgrhp().built() if {methods.LGRHP, methods.LGRHP_PERFECT, methods.LGRHP_CHECKED} & set(wanted) else None
+    if {methods.LGRHP, methods.LGRHP_CHECKED} & set(wanted):
         oracle = load_oracle(checkpoint_path(oracle_family(family), checkpoints), family=oracle_family(family))
+    if methods.LGRHP in wanted:
         loops.append((LG_RHP, RhpLoop(to_lg.form, oracle_provider(oracle, terrain), online=True, compiled=to_lg)))
+    if methods.LGRHP_CHECKED in wanted:
+        checked = CheckedLoop(to_lg.form, candidate_provider(oracle, terrain), online=True, compiled=to_lg)
+        loops.append((display_name(methods.LGRHP_CHECKED), checked))
     if methods.BASELINE in wanted:
         steps = methods.paper_baseline_steps(family)
         base = baseline(steps).built()

@@ -22,7 +22,7 @@ import numpy as np
 from lgrhp_offline.datagen import DATA_DIR, is_validation_seed, read_shard
 from lgrhp_offline.executors import add_executor_arguments
 from lgrhp_oracle.features import FEATURE_SPEC_VERSION, OracleInput, input_features, mirrored_sample, output_targets
-from lgrhp_oracle.model import CHECKPOINT_DIR, Oracle, checkpoint_path, make_network, manifest_hash
+from lgrhp_oracle.model import CHECKPOINT_DIR, Oracle, checkpoint_path, ensemble, make_network, manifest_hash
 
 
 def load_samples(data_dir: Path, family: str, mirror: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -122,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0],
                         help="torch and shuffling seeds; with several, keep the oracle whose LG-RHP walks the most "
                              "validation episodes (offline rollouts, about 1 min per seed and family on 2 workers)")
+    parser.add_argument("--ensemble", action="store_true",
+                        help="save one oracle of all the seeds' networks (their mean; the candidates of "
+                             "./lgrhp evaluate --methods lgrhp-checked) instead of choosing one")
     add_executor_arguments(parser, 2, "parallel validation rollouts")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -129,15 +132,17 @@ def main(argv: list[str] | None = None) -> int:
     for family in families:
         x, y, groups = load_samples(args.data, family, mirror=not args.no_mirror)
         command = (f"./lgrhp train --families {family} --seeds {' '.join(map(str, args.seeds))}"
-                   + " --no-mirror" * args.no_mirror)
+                   + " --no-mirror" * args.no_mirror + " --ensemble" * args.ensemble)
         path = checkpoint_path(family, args.out)
         candidates = []
         for seed in args.seeds:
             oracle, _ = train(x, y, groups, family, args.data / "manifest.json", epochs=args.epochs, seed=seed)
             oracle.metadata.update(mirror_augmented=not args.no_mirror, seed=seed, command=command)
-            episodes = _validation_episodes(oracle, family, args) if len(args.seeds) > 1 else None
+            episodes = _validation_episodes(oracle, family, args) if len(args.seeds) > 1 and not args.ensemble else None
             candidates.append((oracle, episodes))
-        if len(candidates) > 1:
+        if args.ensemble:
+            candidates = [(ensemble([o for o, _ in candidates]), None)]
+        elif len(candidates) > 1:
             selection = {str(o.metadata["seed"]): {**e, "val_loss": o.metadata["val_loss_best"]} for o, e in candidates}
             for candidate, _ in candidates:
                 candidate.metadata["seed_selection"] = selection

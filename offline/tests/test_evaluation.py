@@ -1,6 +1,7 @@
 """The evaluation's statistics, the CS2 episode window, and a tiny incremental-training run."""
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -84,7 +85,6 @@ def test_tiny_incremental_run(tmp_path):
 
 def test_tiny_evaluation_run(tmp_path):
     """Two held-out CS1 terrains, two cycles each, on two workers: every table and file written."""
-    import csv
 
     from lgrhp_offline.evaluate import main
 
@@ -122,6 +122,21 @@ def test_lgrhp_with_the_perfect_oracle(tmp_path):
     assert set(results) == {"CS1/LG-RHP (perfect oracle)"}
     summary = results["CS1/LG-RHP (perfect oracle)"]
     assert summary["episodes"] == 1 and summary["cycles"] == 2 and summary["fail_rate"] == 0.0
+
+
+def test_lgrhp_with_the_next_step_check(tmp_path):
+    """lgrhp-checked: the committed (single-network) oracle's one candidate, every step checked."""
+    from lgrhp_offline.evaluate import main
+
+    assert main(["--families", "CS1", "--limit", "1", "--max-cycles", "3", "--methods", "lgrhp-checked",
+                 "--out", str(tmp_path)]) == 0
+    results = json.loads((tmp_path / "results.json").read_text())["results"]
+    assert set(results) == {"CS1/LG-RHP (next-step check)"}
+    summary = results["CS1/LG-RHP (next-step check)"]
+    assert summary["episodes"] == 1 and summary["cycles"] == 3 and summary["fail_rate"] == 0.0
+    with open(tmp_path / "cycles.csv") as f:
+        cycles = list(csv.DictReader(f))
+    assert len(cycles) == 3 and all(float(c["solve_time_s"]) >= 0 for c in cycles)
 
 
 def test_rates_on_the_episodes_the_ground_truth_walks():

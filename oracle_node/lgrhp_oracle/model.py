@@ -1,4 +1,4 @@
-"""The oracle network (4 hidden layers of 256 units, ReLU, torch) and its checkpoints.
+"""The oracle network (4 hidden layers of 256 units, ReLU, torch), or an ensemble of them, and its checkpoints.
 
 A checkpoint carries everything needed to use it: the weights, the input/output
 normalisation, the feature spec version, the terrain family, and the hash of the data
@@ -56,9 +56,13 @@ def checkpoint_path(family: str, directory: str | Path = CHECKPOINT_DIR, suffix:
     return Path(directory) / f"oracle_{family}{suffix}"
 
 
-def make_network(input_size: int, output_size: int = OUTPUT_SIZE):
+def make_network(input_size: int, output_size: int = OUTPUT_SIZE, members: int = 1):
+    """The oracle's MLP; ``members`` > 1: a :class:`torch.nn.ModuleList` of that many MLPs, an
+    ensemble whose prediction is their mean (:meth:`Oracle.predict`)."""
     import torch.nn as nn
 
+    if members > 1:
+        return nn.ModuleList([make_network(input_size, output_size) for _ in range(members)])
     layers, width = [], input_size
     for _ in range(HIDDEN_LAYERS):
         layers += [nn.Linear(width, HIDDEN_UNITS), nn.ReLU()]
@@ -82,13 +86,24 @@ class Oracle:
     out_std: np.ndarray
     metadata: dict
 
+    @property
+    def members(self) -> int:
+        """How many networks: 1, or an ensemble's size."""
+        return len(self.network) if isinstance(self.network, _module_list()) else 1
+
     def predict(self, features: np.ndarray) -> np.ndarray:
+        """(N, 14): the network's outputs, an ensemble's mean."""
+        return self.predict_members(features).mean(axis=0)
+
+    def predict_members(self, features: np.ndarray) -> np.ndarray:
+        """(members, N, 14): each network's outputs (one row for a single network)."""
         import torch
 
         x = (np.atleast_2d(features) - self.in_mean) / np.maximum(self.in_std, INPUT_STD_FLOOR)
-        x = np.clip(x, -INPUT_CLIP_STD, INPUT_CLIP_STD)
+        x = torch.as_tensor(np.clip(x, -INPUT_CLIP_STD, INPUT_CLIP_STD), dtype=torch.float32)
+        nets = self.network if self.members > 1 else [self.network]
         with torch.no_grad():
-            y = self.network(torch.as_tensor(x, dtype=torch.float32)).numpy()
+            y = np.stack([net(x).numpy() for net in nets])
         return y * self.out_std + self.out_mean
 
     def save(self, path: Path) -> None:
@@ -96,6 +111,25 @@ class Oracle:
 
         torch.save({"state_dict": self.network.state_dict(), "in_mean": self.in_mean, "in_std": self.in_std,
                     "out_mean": self.out_mean, "out_std": self.out_std, "metadata": self.metadata}, path)
+
+
+def _module_list():
+    import torch.nn as nn
+
+    return nn.ModuleList
+
+
+def ensemble(oracles: list[Oracle]) -> Oracle:
+    """One oracle of several trained on the same data (same normalisation): its prediction is
+    their mean, :meth:`Oracle.predict_members` gives each one's."""
+    first = oracles[0]
+    for o in oracles[1:]:
+        if not (np.array_equal(o.in_mean, first.in_mean) and np.array_equal(o.out_std, first.out_std)):
+            raise ValueError("an ensemble's members must be trained on the same data (their normalisations differ)")
+    net = _module_list()([o.network for o in oracles])
+    meta = dict(first.metadata, ensemble_members=len(oracles), seed=[o.metadata.get("seed") for o in oracles],
+                val_loss_best=[o.metadata.get("val_loss_best") for o in oracles])
+    return Oracle(net, first.in_mean, first.in_std, first.out_mean, first.out_std, meta)
 
 
 def load_oracle(path: Path, family: str | None = None, manifest: Path | None = None) -> Oracle:
@@ -118,7 +152,7 @@ def load_oracle(path: Path, family: str | None = None, manifest: Path | None = N
         raise CheckpointError(f"oracle checkpoint {path} is for terrain family {meta.get('family')}, not {family}")
     if manifest is not None and meta.get("data_manifest_hash") != manifest_hash(manifest):
         raise CheckpointError(f"oracle checkpoint {path} was trained on other data than {manifest}")
-    net = make_network(int(meta["input_size"]))
+    net = make_network(int(meta["input_size"]), members=int(meta.get("ensemble_members", 1)))
     net.load_state_dict(ckpt["state_dict"])
     net.eval()
     return Oracle(net, ckpt["in_mean"], ckpt["in_std"], ckpt["out_mean"], ckpt["out_std"], meta)

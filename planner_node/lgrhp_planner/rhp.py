@@ -89,10 +89,12 @@ class RhpLoop:
             goal_state=goal, objective=objective)
 
     def run_cycle(self, terrain: Terrain, start: CycleStart, warm: SolveResult | None,
-                  time_left: Callable[[], float] | None = None) -> tuple[CycleReport, SolveResult | None]:
+                  time_left: Callable[[], float] | None = None,
+                  max_iterations: int | None = None) -> tuple[CycleReport, SolveResult | None]:
         """Plan one cycle. ``time_left()`` [s]: the time left to the cycle's deadline, asked after
         the oracle (the TO's wall-time limit) and after the solve (late or not); None: offline,
-        the budget is compared with the compute time afterwards (``online``) or not at all."""
+        the budget is compared with the compute time afterwards (``online``) or not at all.
+        ``max_iterations``: the solve's iteration limit, if lower than the solver's own."""
         oracle_time, objective, message = 0.0, None, ""
         result = None
         late = False
@@ -109,7 +111,8 @@ class RhpLoop:
             if limit is not None and limit <= 0:
                 late = True
                 raise ValueError(f"no time left for the TO ({limit:.3f} s to the deadline)")
-            result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm, wall_limit_s=limit)
+            result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm, wall_limit_s=limit,
+                                   max_iterations=max_iterations)
             message = result.message
         except (ValueError, IndexError) as exc:
             message = str(exc)

@@ -115,6 +115,17 @@ def test_the_to_stops_at_its_deadline(first_plan):
     assert report.status in (ONLINE, TIMEOUT) and report.status != FAILED
 
 
+def test_the_to_stops_at_an_iteration_limit(first_plan):
+    start, _ = first_plan
+    loop = RhpLoop(baseline(1), online=False)
+    report, result = loop.run_cycle(TERRAIN, start, None, max_iterations=3)
+    assert report.status == FAILED and not result.converged and not result.stopped_at_deadline
+    assert result.iterations == 3 and "iteration limit (3)" in report.message
+    # the limit is the solve's alone: the next solve runs to convergence
+    report, result = loop.run_cycle(TERRAIN, start, None)
+    assert report.status == ONLINE and result.iterations > 3
+
+
 def test_the_predicted_start_puts_the_feet_where_the_plans_put_them(first_plan):
     start, plan = first_plan
     stance = plan.swing_foot

@@ -50,6 +50,10 @@ planner:
                                        # neighbouring patch's wall (closed loop; the data set was made with 0)
   local_objective_weight: 1.0e4
   goal_weight: 1.0
+  # LG-RHP with the next-step check (lgrhp_planner.lookahead, ./lgrhp evaluate --methods
+  # lgrhp-checked): its extra candidates and checks stop at this share of the cycle's budget, and
+  # after max_iter iterations (converged LG-RHP cycles of the CS2-any evaluation: <= 59)
+  lookahead: {budget_fraction: 0.9, max_iter: 60}
   lgrhp_eps: {CS1: 0.6, CS2: 0.15, CS2-any: 0.15, flat: 0.6, custom: 0.6}
   # ipopt, or fatrop (the same NLP in stage order, solved by a structure-exploiting interior
   # point; ./lgrhp bench planner's solver table: it needs more iterations on these TOs and does

@@ -1,6 +1,8 @@
-"""A wall-clock deadline inside the solver: Ipopt asks CasADi's ``iteration_callback`` after
-every iteration, and a non-zero answer stops it (``User_Requested_Stop``). Ipopt's own
-``max_wall_time`` is fixed when the solver is built, while a cycle's deadline changes every cycle."""
+"""A wall-clock deadline (and an iteration limit) inside the solver: Ipopt asks CasADi's
+``iteration_callback`` after every iteration, and a non-zero answer stops it
+(``User_Requested_Stop``). Ipopt's own ``max_wall_time`` and ``max_iter`` are fixed when the solver
+is built, while a cycle's deadline changes every cycle and a next-step check
+(:mod:`lgrhp_planner.lookahead`) wants fewer iterations than a cycle's own solve."""
 from __future__ import annotations
 
 import time
@@ -11,7 +13,9 @@ STOPPED_STATUS = "User_Requested_Stop"
 
 
 class DeadlineCallback(ca.Callback):
-    """Stops the solve once ``time.perf_counter()`` passes :attr:`deadline` (inf: never).
+    """Stops the solve once ``time.perf_counter()`` passes :attr:`deadline` (inf: never), or after
+    :attr:`iteration_limit` iterations (:attr:`calls` counts this solve's; the callback is called
+    at iteration 0 too).
 
     ``nx``, ``ng``: the NLP's numbers of variables and constraints (kept for reference; the
     callback reads none of the iterate).
@@ -21,6 +25,8 @@ class DeadlineCallback(ca.Callback):
         ca.Callback.__init__(self)
         self.nx, self.ng = nx, ng
         self.deadline = float("inf")
+        self.iteration_limit = float("inf")
+        self.calls = 0
         self.construct("deadline", {})
 
     def get_n_in(self) -> int:
@@ -41,4 +47,5 @@ class DeadlineCallback(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        return [1 if time.perf_counter() > self.deadline else 0]
+        self.calls += 1
+        return [1 if time.perf_counter() > self.deadline or self.calls > self.iteration_limit else 0]

@@ -202,9 +202,12 @@ class CompiledTO:
         return lbx, ubx
 
     def solve(self, problem: CycleProblem, eps: float | None = None, warm_start: SolveResult | None = None,
-              surface_ids: dict | None = None, wall_limit_s: float | None = None) -> SolveResult:
+              surface_ids: dict | None = None, wall_limit_s: float | None = None,
+              max_iterations: int | None = None) -> SolveResult:
         """Solve one cycle. ``wall_limit_s``: stop after this much wall time (the time left to the
-        cycle's deadline); a solve stopped there is not converged and has ``stopped_at_deadline``."""
+        cycle's deadline); a solve stopped there is not converged and has ``stopped_at_deadline``.
+        ``max_iterations``: stop after this many iterations, if fewer than the solver's own limit
+        (not converged, not ``stopped_at_deadline``)."""
         problem.validate()
         bounds = self.duration_bounds(problem, eps)
         params = self.parameters(problem)
@@ -217,10 +220,13 @@ class CompiledTO:
             solver, duals = self.warm_solver, {"lam_x0": warm_start.raw["lam_x"], "lam_g0": warm_start.raw["lam_g"]}
         t0 = time.perf_counter()
         self.deadline.deadline = t0 + wall_limit_s if wall_limit_s is not None else float("inf")
+        iteration_limit = max_iterations if max_iterations is not None else float("inf")
+        self.deadline.iteration_limit, self.deadline.calls = iteration_limit, 0
         try:
             sol = self._call(solver, x_init, params, lbx, ubx, duals)
         finally:
-            self.deadline.deadline = float("inf")
+            self.deadline.deadline = self.deadline.iteration_limit = float("inf")
+        at_iteration_limit = self.deadline.calls > iteration_limit
         elapsed = time.perf_counter() - t0
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -230,9 +236,12 @@ class CompiledTO:
         raw = {"x": sol["x"], "p": params, "lam_g": sol["lam_g"], "lam_x": sol["lam_x"]}
         result = SolveResult(plan=None, converged=converged, solver_status=status,
                              iterations=int(stats.get("iter_count", -1)), cost=float(sol["f"]),
-                             solve_time_s=elapsed, raw=raw, stopped_at_deadline=status == STOPPED_STATUS)
+                             solve_time_s=elapsed, raw=raw,
+                             stopped_at_deadline=status == STOPPED_STATUS and not at_iteration_limit)
         if converged:
             result.plan = self.extract_plan(raw["x"], problem, float(sol["f"]))
+        elif at_iteration_limit:
+            result.message = f"stopped at the iteration limit ({max_iterations})"
         elif result.stopped_at_deadline:
             result.message = f"stopped at the deadline ({wall_limit_s:.3f} s) after {result.iterations} iterations"
         else:

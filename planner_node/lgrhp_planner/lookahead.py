@@ -1,0 +1,161 @@
+"""LG-RHP with a next-step check (beyond the paper; offline episodes only).
+
+Why: on the large slopes of CS2-any, a learned objective that misses by a few centimetres or
+centimetres per second can land the robot in a state from which no next step exists. The step
+itself converges; the cycle after it fails, and then even the ground truth's own objective
+(the 3-step PH solved from that state) fails there too. The error was in the cycle before.
+
+What: each cycle has several candidate objectives (an ensemble oracle's mean, then each of its
+members' own). A candidate is kept when its step converges and the next cycle, planned from that
+step's end with the next mean objective, converges too. If no candidate passes, the first that
+converged is kept.
+
+Cost: every solve a cycle makes (its candidates and the checks) is charged to that cycle's
+compute time. Every solve stops after ``planner.lookahead.max_iter`` iterations (a converged
+LG-RHP cycle takes fewer; a failing one would otherwise take the solver's full limit, seconds,
+and leave no time for the other candidates). The candidates after the first and all checks get
+only what is left of ``planner.lookahead.budget_fraction`` of the cycle's budget: a check that
+would make the cycle late is cut short, and the first candidate that converged is kept, as plain
+LG-RHP would. Offline the next cycle starts from exactly the state the check planned from, so it
+reuses the check's solution instead of solving it again: a check that passes costs nothing extra
+over the two cycles.
+
+The candidate provider answers a cycle start with (objectives, oracle time [s]); an empty list
+means the oracle had none (bad input).
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from lgrhp_core.config import load_config
+from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective
+from lgrhp_core.plan import Plan
+from lgrhp_core.stance import initial_start
+from lgrhp_core.terrain import Terrain
+from lgrhp_planner.rhp import Episode, RhpLoop
+from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
+
+CandidateProvider = Callable[[CycleStart], tuple[list[LocalObjective], float]]
+
+
+class _Solved(NamedTuple):
+    start: CycleStart
+    report: CycleReport
+    result: SolveResult | None
+
+
+def _same_start(a: CycleStart, b: CycleStart) -> bool:
+    return (a.cycle == b.cycle and a.swing_foot == b.swing_foot and np.array_equal(a.x0, b.x0)
+            and all(np.array_equal(a.foot_pos_w[f], b.foot_pos_w[f]) for f in a.foot_pos_w))
+
+
+class CheckedLoop(RhpLoop):
+    """Offline LG-RHP episodes whose objectives pass the next-step check (module docstring).
+    ``checks`` / ``rejected`` count the checks made and the candidates they turned down."""
+
+    def __init__(self, formulation: Formulation, candidates: CandidateProvider, online: bool = True,
+                 eps: float | None = None, compiled: CompiledTO | None = None,
+                 budget_fraction: float | None = None, max_iter: int | None = None) -> None:
+        self._objective: LocalObjective | None = None
+        super().__init__(formulation, lambda start: (self._objective, 0.0), online=online, eps=eps, compiled=compiled)
+        self.candidates = candidates
+        config = load_config()["planner"]["lookahead"]
+        self.budget_fraction = float(config["budget_fraction"]) if budget_fraction is None else budget_fraction
+        self.max_iter = int(config["max_iter"]) if max_iter is None else max_iter
+        self.checks = 0
+        self.rejected = 0
+
+    def _solve_with(self, terrain: Terrain, start: CycleStart, objective: LocalObjective | None,
+                    warm: SolveResult | None, seconds_left: float | None = None) -> _Solved:
+        """One solve of at most ``max_iter`` iterations; ``seconds_left``: a candidate after the
+        first or a check, limited in wall time to that (None: the cycle's first candidate)."""
+        self._objective = objective
+        time_left = None
+        if seconds_left is not None:
+            began = time.perf_counter()
+            time_left = lambda: seconds_left - (time.perf_counter() - began)  # noqa: E731
+        report, result = RhpLoop.run_cycle(self, terrain, start, warm, time_left, self.max_iter)
+        return _Solved(start, report, result)
+
+    def run_episode(self, terrain: Terrain, max_cycles: int | None = None, start: CycleStart | None = None,
+                    on_cycle: Callable[[CycleReport, Plan | None], None] | None = None) -> Episode:
+        episode = Episode()
+        start = start or initial_start(terrain)
+        cycles = terrain.episode_steps if max_cycles is None else min(max_cycles, terrain.episode_steps)
+        history: list[SolveResult | None] = []
+        ahead: _Solved | None = None
+        while start.cycle < cycles:
+            report, result, ahead = self._checked_cycle(terrain, start, history, cycles, ahead)
+            plan = result.plan if result is not None else None
+            episode.reports.append(report)
+            episode.plans.append(plan)
+            episode.starts.append(start)
+            history.append(result)
+            if on_cycle is not None:
+                on_cycle(report, plan)
+            if report.status == FAILED:
+                episode.stop_reason = f"cycle {start.cycle} failed: {report.message}"
+                return episode
+            start = self.next_start(start, plan)
+        episode.stop_reason = "walked every step of the episode"
+        return episode
+
+    def _checked_cycle(self, terrain: Terrain, start: CycleStart, history: list, cycles: int,
+                       ahead: _Solved | None) -> tuple[CycleReport, SolveResult | None, _Solved | None]:
+        """(report, result, the next cycle solved by the passing check or None)."""
+        warm = history[-2] if len(history) >= 2 else None
+        objectives, oracle_time = self.candidates(start)
+        solve_time, first, chosen, next_solved, index = 0.0, None, None, None, {}
+        how = "no candidate passed the next-step check"
+        if not objectives:
+            solved = self._solve_with(terrain, start, None, warm)  # the base loop reports "no local objective"
+            return solved.report, None, None
+        cap_s = self.budget_fraction * start.time_budget_s
+
+        def left() -> float:
+            return cap_s - oracle_time - solve_time
+
+        for i, objective in enumerate(objectives):
+            if i > 0 and left() <= 0:
+                break
+            if i == 0 and ahead is not None and _same_start(ahead.start, start):
+                solved = ahead  # planned (and charged) by the previous cycle's check
+            else:
+                solved = self._solve_with(terrain, start, objective, warm, left() if i > 0 else None)
+                solve_time += solved.report.solve_time_s
+            if solved.result is None or not solved.result.converged:
+                continue
+            if first is None:
+                first, index["first"] = solved, i + 1
+            if start.cycle + 1 >= cycles:
+                chosen, how, index["chosen"] = solved, "(the last cycle: no next step to check)", i + 1
+                break
+            if left() <= 0:
+                break  # no time left for a check: the first candidate that converged is kept
+            nxt = self.next_start(start, solved.result.plan)
+            next_objectives, t_oracle = self.candidates(nxt)
+            oracle_time += t_oracle
+            self.checks += 1
+            if next_objectives:
+                check = self._solve_with(terrain, nxt, next_objectives[0], history[-1] if history else None, left())
+                solve_time += check.report.solve_time_s
+                if check.result is not None and check.result.converged:
+                    chosen, next_solved, how, index["chosen"] = solved, check, "passed the next-step check", i + 1
+                    break
+            self.rejected += 1
+        chosen = chosen or first
+        base = chosen.report if chosen is not None else solved.report
+        total = oracle_time + solve_time
+        if chosen is None:
+            status = FAILED
+        else:
+            status = TIMEOUT if self.online and total > start.time_budget_s else ONLINE
+        kept = index.get("chosen", index.get("first"))
+        message = f"{base.message}; objective {kept} of {len(objectives)} {how}" if chosen is not None else base.message
+        report = dataclasses.replace(base, status=status, oracle_time_s=oracle_time, solve_time_s=solve_time,
+                                     total_time_s=total, message=message)
+        return report, chosen.result if chosen is not None else None, next_solved
