@@ -127,8 +127,8 @@ def ensemble(oracles: list[Oracle]) -> Oracle:
         if not (np.array_equal(o.in_mean, first.in_mean) and np.array_equal(o.out_std, first.out_std)):
             raise ValueError("an ensemble's members must be trained on the same data (their normalisations differ)")
     net = _module_list()([o.network for o in oracles])
-    meta = dict(first.metadata, ensemble_members=len(oracles), seed=[o.metadata.get("seed") for o in oracles],
-                val_loss_best=[o.metadata.get("val_loss_best") for o in oracles])
+    meta = dict(first.metadata, ensemble_members=len(oracles),
+                **{key: [o.metadata.get(key) for o in oracles] for key in ("seed", "epochs", "val_loss_best")})
     return Oracle(net, first.in_mean, first.in_std, first.out_mean, first.out_std, meta)
 
 
