@@ -18,9 +18,9 @@ def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path, who
     import casadi  # noqa: F401 - first in the worker, as in datagen
     import torch
 
+    from lgrhp_core.cycle import ONLINE
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
     from lgrhp_oracle.model import load_oracle
-    from lgrhp_core.cycle import ONLINE
     from lgrhp_oracle.predict import candidate_provider, oracle_provider
     from lgrhp_planner.lookahead import CheckedLoop
     from lgrhp_planner.rhp import RhpLoop

@@ -119,9 +119,11 @@ class CheckedLoop(RhpLoop):
         def left() -> float:
             return cap_s - oracle_time - solve_time
 
+        tried = 0
         for i, objective in enumerate(objectives):
             if i > 0 and left() <= 0:
                 break
+            tried = i + 1
             if i == 0 and ahead is not None and _same_start(ahead.start, start):
                 solved = ahead  # planned (and charged) by the previous cycle's check
             else:
@@ -155,7 +157,8 @@ class CheckedLoop(RhpLoop):
         else:
             status = TIMEOUT if self.online and total > start.time_budget_s else ONLINE
         kept = index.get("chosen", index.get("first"))
-        message = f"{base.message}; objective {kept} of {len(objectives)} {how}" if chosen is not None else base.message
+        message = (f"{base.message}; objective {kept} of {len(objectives)} {how} ({tried} tried)"
+                   if chosen is not None else f"{base.message} ({tried} of {len(objectives)} objectives tried)")
         report = dataclasses.replace(base, status=status, oracle_time_s=oracle_time, solve_time_s=solve_time,
                                      total_time_s=total, message=message)
         return report, chosen.result if chosen is not None else None, next_solved

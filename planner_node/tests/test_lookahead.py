@@ -60,7 +60,7 @@ def test_a_candidate_whose_next_step_fails_is_passed_over(lgrhp_to, objectives):
     finally:
         del loop.to.solve
     assert [r.status for r in ep.reports] == [ONLINE] * CYCLES, ep.stop_reason
-    assert "objective 2 of 2 passed the next-step check" in ep.reports[1].message
+    assert "objective 2 of 2 passed the next-step check (2 tried)" in ep.reports[1].message
     assert "objective 1 of 2 passed" in ep.reports[0].message and "objective 1 of 2 passed" in ep.reports[2].message
     assert (loop.checks, loop.rejected) == (4, 1)
     # cycle 1 executed the feasible candidate, not the poisoned one
