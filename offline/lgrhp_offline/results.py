@@ -76,11 +76,26 @@ def update_section(name: str, body: str, command: str | None = None, path: Path 
     path.write_text(text)
 
 
+#: the command of a section whose table file records none (the binding analysis keeps a list, the
+#: planner benchmark a JSON-lines file)
+UNRECORDED_COMMANDS = {"binding": "./lgrhp binding", "planner": "./lgrhp bench planner"}
+
+
 def _recorded_command(source: Path) -> str | None:
-    """The command a table file's data records (the evaluation's results.json keeps it)."""
-    record = source.with_name("results.json")
-    if record.exists():
-        return json.loads(record.read_text()).get("command") or None
+    """The command a table file's data records: its own ``<stem>.json`` (a benchmark's, the binding
+    analysis's), the evaluation's ``results.json`` beside its ``tables.md``, or a first line that is
+    the command in backticks (the closed-loop table)."""
+    records = [source.with_suffix(".json")] + ([source.with_name("results.json")] if source.name == "tables.md" else [])
+    for record in records:
+        try:
+            data = json.loads(record.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(data, dict) and data.get("command"):
+            return data["command"]
+    first = source.read_text().split("\n", 1)[0].strip()
+    if first.startswith("`./lgrhp ") and first.endswith("`"):
+        return first.strip("`")
     return None
 
 
@@ -91,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.write_text(HEADER)
     for name, (_, source) in SECTIONS.items():
         if source.exists():
-            update_section(name, source.read_text(), _recorded_command(source), path=args.out)
+            command = _recorded_command(source) or UNRECORDED_COMMANDS.get(name)
+            update_section(name, source.read_text(), command, path=args.out)
         else:
             print(f"results: no {source} (skipped)")
     print(f"wrote {args.out}")

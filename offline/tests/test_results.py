@@ -39,3 +39,20 @@ def test_the_messaging_benchmark_runs_both_modes_between_two_processes(tmp_path)
     for run in data["runs"]:
         assert run["sim_cpu_us"] > 0 and run["controller_cpu_us"] > 0 and run["wall_us"] > 0, run
     assert "| median | bytes |" in (tmp_path / "messaging.md").read_text()
+
+
+def test_rebuilding_the_page_keeps_every_sections_command(tmp_path):
+    # ./lgrhp results rebuilds docs/results.md from the table files: every command the committed
+    # page names (written there by each table's own run) must come back
+    import re
+
+    out = tmp_path / "results.md"
+    assert results.main(["--out", str(out)]) == 0
+    def commands(page: str) -> dict:
+        sections = re.findall(r"<!-- BEGIN (\S+) -->(.*?)<!-- END \1 -->", page, re.S)
+        return {name: m.group(1) for name, body in sections if (m := re.search(r"Produced by `([^`]+)`", body))}
+
+    committed, rebuilt = commands(results.RESULTS_FILE.read_text()), commands(out.read_text())
+    assert {"binding", "planner", "oracle"} <= set(committed)
+    for name, command in committed.items():
+        assert rebuilt.get(name) == command, name
