@@ -33,10 +33,8 @@ import numpy as np
 
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective
-from lgrhp_core.plan import Plan
-from lgrhp_core.stance import initial_start
 from lgrhp_core.terrain import Terrain
-from lgrhp_planner.rhp import Episode, RhpLoop
+from lgrhp_planner.rhp import RhpLoop
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
 
 CandidateProvider = Callable[[CycleStart], tuple[list[LocalObjective], float]]
@@ -68,6 +66,7 @@ class CheckedLoop(RhpLoop):
         self.max_iter = int(config["max_iter"]) if max_iter is None else max_iter
         self.checks = 0
         self.rejected = 0
+        self._ahead: _Solved | None = None  # the next cycle, solved by the last check that passed
 
     def _solve_with(self, terrain: Terrain, start: CycleStart, objective: LocalObjective | None,
                     warm: SolveResult | None, seconds_left: float | None = None) -> _Solved:
@@ -81,28 +80,12 @@ class CheckedLoop(RhpLoop):
         report, result = RhpLoop.run_cycle(self, terrain, start, warm, time_left, self.max_iter)
         return _Solved(start, report, result)
 
-    def run_episode(self, terrain: Terrain, max_cycles: int | None = None, start: CycleStart | None = None,
-                    on_cycle: Callable[[CycleReport, Plan | None], None] | None = None) -> Episode:
-        episode = Episode()
-        start = start or initial_start(terrain)
-        cycles = terrain.episode_steps if max_cycles is None else min(max_cycles, terrain.episode_steps)
-        history: list[SolveResult | None] = []
-        ahead: _Solved | None = None
-        while start.cycle < cycles:
-            report, result, ahead = self._checked_cycle(terrain, start, history, cycles, ahead)
-            plan = result.plan if result is not None else None
-            episode.reports.append(report)
-            episode.plans.append(plan)
-            episode.starts.append(start)
-            history.append(result)
-            if on_cycle is not None:
-                on_cycle(report, plan)
-            if report.status == FAILED:
-                episode.stop_reason = f"cycle {start.cycle} failed: {report.message}"
-                return episode
-            start = self.next_start(start, plan)
-        episode.stop_reason = "walked every step of the episode"
-        return episode
+    def _begin_episode(self) -> None:
+        self._ahead = None
+
+    def _episode_cycle(self, terrain: Terrain, start: CycleStart, history: list, cycles: int):
+        report, result, self._ahead = self._checked_cycle(terrain, start, history, cycles, self._ahead)
+        return report, result
 
     def _checked_cycle(self, terrain: Terrain, start: CycleStart, history: list, cycles: int,
                        ahead: _Solved | None) -> tuple[CycleReport, SolveResult | None, _Solved | None]:

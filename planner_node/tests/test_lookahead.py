@@ -2,6 +2,8 @@
 reusing the check's solve plans exactly what a plain loop plans."""
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -29,7 +31,9 @@ def _shifted(objective: LocalObjective, dy_m: float) -> LocalObjective:
     return LocalObjective(x, objective.contact_pos_w.copy(), objective.phase_durations_s.copy())
 
 
+@contextlib.contextmanager
 def _counting(loop):
+    """Counts the loop's TO solves (a list with one entry per solve)."""
     calls = []
     solve = loop.to.solve
 
@@ -38,7 +42,10 @@ def _counting(loop):
         return solve(*args, **kwargs)
 
     loop.to.solve = counted
-    return calls
+    try:
+        yield calls
+    finally:
+        del loop.to.solve
 
 
 def test_a_candidate_whose_next_step_fails_is_passed_over(lgrhp_to, objectives):
@@ -54,11 +61,8 @@ def test_a_candidate_whose_next_step_fails_is_passed_over(lgrhp_to, objectives):
         return [first, objectives[start.cycle]], 1e-4
 
     loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0)
-    calls = _counting(loop)
-    try:
+    with _counting(loop) as calls:
         ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
-    finally:
-        del loop.to.solve
     assert [r.status for r in ep.reports] == [ONLINE] * CYCLES, ep.stop_reason
     assert "objective 2 of 2 passed the next-step check (2 tried)" in ep.reports[1].message
     assert "objective 1 of 2 passed" in ep.reports[0].message and "objective 1 of 2 passed" in ep.reports[2].message
@@ -97,10 +101,7 @@ def test_no_share_of_the_budget_left_is_plain_lgrhp(lgrhp_to, objectives):
         return [_shifted(objectives[start.cycle], 0.02), objectives[start.cycle]], 0.0
 
     loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=0.0)
-    calls = _counting(loop)
-    try:
+    with _counting(loop) as calls:
         ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
-    finally:
-        del loop.to.solve
     assert not ep.failed and (loop.checks, loop.rejected) == (0, 0) and len(calls) == CYCLES
     assert all("no candidate passed the next-step check" in r.message for r in ep.reports[:-1])
