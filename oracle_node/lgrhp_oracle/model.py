@@ -7,7 +7,7 @@ manifest it was trained from. Loading checks all of it and fails with a clear me
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -85,6 +85,10 @@ class Oracle:
     out_mean: np.ndarray
     out_std: np.ndarray
     metadata: dict
+    # an ensemble's layers stacked over its members, built at the first prediction: one batched
+    # matrix product per layer instead of one small one per member and layer (10 networks, one
+    # objective: median 1.86 -> 0.97 ms, p99 2.97 -> 1.70 ms, ./lgrhp bench oracle --checkpoints)
+    _stacked: list | None = field(default=None, repr=False, compare=False)
 
     @property
     def members(self) -> int:
@@ -101,10 +105,31 @@ class Oracle:
 
         x = (np.atleast_2d(features) - self.in_mean) / np.maximum(self.in_std, INPUT_STD_FLOOR)
         x = torch.as_tensor(np.clip(x, -INPUT_CLIP_STD, INPUT_CLIP_STD), dtype=torch.float32)
-        nets = self.network if self.members > 1 else [self.network]
         with torch.no_grad():
-            y = np.stack([net(x).numpy() for net in nets])
+            if self.members == 1:
+                y = self.network(x).numpy()[None]
+            else:
+                h = x.expand(self.members, *x.shape)
+                layers = self._layers()
+                for i, (weight, bias) in enumerate(layers):
+                    h = torch.baddbmm(bias, h, weight)  # (members, N, out)
+                    if i < len(layers) - 1:
+                        h = torch.relu(h)
+                y = h.numpy()
         return y * self.out_std + self.out_mean
+
+    def _layers(self) -> list:
+        """[(weights (members, in, out), biases (members, 1, out))] per layer of an ensemble (its
+        members are :func:`make_network`'s Linear-ReLU stacks)."""
+        import torch
+        import torch.nn as nn
+
+        if self._stacked is None:
+            linear = [[m for m in net if isinstance(m, nn.Linear)] for net in self.network]
+            self._stacked = [(torch.stack([layers[i].weight.T for layers in linear]).contiguous(),
+                              torch.stack([layers[i].bias for layers in linear])[:, None, :])
+                             for i in range(len(linear[0]))]
+        return self._stacked
 
     def save(self, path: Path) -> None:
         import torch
