@@ -42,8 +42,8 @@ def window_rollout(family: str, seed: int, checkpoint: Path, data_dir: Path, who
     else:
         loop = RhpLoop(to.form, oracle_provider(oracle, terrain), online=False, compiled=to)
     episode = loop.run_episode(terrain, max_cycles=last, start=ground_truth[first])
-    on_time = all(r.status == ONLINE for r in episode.reports)
-    summary.update(success=not episode.failed and (on_time or not checked), walked=not episode.failed,
+    on_time = not checked or all(r.status == ONLINE for r in episode.reports)  # offline: converged is ONLINE
+    summary.update(success=not episode.failed and on_time, walked=not episode.failed,
                    cycles=len(episode.reports), stop_reason=episode.stop_reason,
                    ground_truth_walks=first + count - 1 in ground_truth)
     return terrain, ground_truth, summary, episode

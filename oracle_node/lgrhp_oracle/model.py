@@ -93,7 +93,9 @@ class Oracle:
     @property
     def members(self) -> int:
         """How many networks: 1, or an ensemble's size."""
-        return len(self.network) if isinstance(self.network, _module_list()) else 1
+        import torch.nn as nn
+
+        return len(self.network) if isinstance(self.network, nn.ModuleList) else 1
 
     def predict(self, features: np.ndarray) -> np.ndarray:
         """(N, 14): the network's outputs, an ensemble's mean."""
@@ -138,20 +140,16 @@ class Oracle:
                     "out_mean": self.out_mean, "out_std": self.out_std, "metadata": self.metadata}, path)
 
 
-def _module_list():
-    import torch.nn as nn
-
-    return nn.ModuleList
-
-
 def ensemble(oracles: list[Oracle]) -> Oracle:
     """One oracle of several trained on the same data (same normalisation): its prediction is
     their mean, :meth:`Oracle.predict_members` gives each one's."""
+    import torch.nn as nn
+
     first = oracles[0]
     for o in oracles[1:]:
         if not (np.array_equal(o.in_mean, first.in_mean) and np.array_equal(o.out_std, first.out_std)):
             raise ValueError("an ensemble's members must be trained on the same data (their normalisations differ)")
-    net = _module_list()([o.network for o in oracles])
+    net = nn.ModuleList([o.network for o in oracles])
     meta = dict(first.metadata, ensemble_members=len(oracles),
                 **{key: [o.metadata.get(key) for o in oracles] for key in ("seed", "epochs", "val_loss_best")})
     return Oracle(net, first.in_mean, first.in_std, first.out_mean, first.out_std, meta)

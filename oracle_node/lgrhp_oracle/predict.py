@@ -28,6 +28,7 @@ def predict_candidates(oracle: Oracle, terrain: Terrain, start: CycleStart) -> t
     objectives = [LocalObjective(*decode_outputs(inp, out, phase_duration_bounds())) for out in outputs]
     return objectives, time.perf_counter() - t0
 
+
 def oracle_provider(oracle: Oracle, terrain: Terrain):
     """An RhpLoop objective provider backed by the learned oracle."""
 

@@ -34,7 +34,7 @@ import numpy as np
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective
 from lgrhp_core.terrain import Terrain
-from lgrhp_planner.rhp import RhpLoop
+from lgrhp_planner.rhp import Episode, RhpLoop
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
 
 CandidateProvider = Callable[[CycleStart], tuple[list[LocalObjective], float]]
@@ -80,23 +80,22 @@ class CheckedLoop(RhpLoop):
         report, result = RhpLoop.run_cycle(self, terrain, start, warm, time_left, self.max_iter)
         return _Solved(start, report, result)
 
-    def _begin_episode(self) -> None:
+    def run_episode(self, *args, **kwargs) -> Episode:
+        """:meth:`RhpLoop.run_episode`, each cycle checked; nothing solved ahead carries over."""
         self._ahead = None
+        return super().run_episode(*args, **kwargs)
 
-    def _episode_cycle(self, terrain: Terrain, start: CycleStart, history: list, cycles: int):
-        report, result, self._ahead = self._checked_cycle(terrain, start, history, cycles, self._ahead)
-        return report, result
-
-    def _checked_cycle(self, terrain: Terrain, start: CycleStart, history: list, cycles: int,
-                       ahead: _Solved | None) -> tuple[CycleReport, SolveResult | None, _Solved | None]:
-        """(report, result, the next cycle solved by the passing check or None)."""
+    def _episode_cycle(self, terrain: Terrain, start: CycleStart, history: list,
+                       cycles: int) -> tuple[CycleReport, SolveResult | None]:
+        """One checked cycle; sets :attr:`_ahead` to the next cycle its passing check solved (or None)."""
+        ahead, self._ahead = self._ahead, None
         warm = history[-2] if len(history) >= 2 else None
         objectives, oracle_time = self.candidates(start)
-        solve_time, first, chosen, next_solved, index = 0.0, None, None, None, {}
+        solve_time, first, chosen, kept = 0.0, None, None, 0
         how = "no candidate passed the next-step check"
         if not objectives:
             solved = self._solve_with(terrain, start, None, warm)  # the base loop reports "no local objective"
-            return solved.report, None, None
+            return solved.report, None
         cap_s = self.budget_fraction * start.time_budget_s
 
         def left() -> float:
@@ -115,9 +114,9 @@ class CheckedLoop(RhpLoop):
             if solved.result is None or not solved.result.converged:
                 continue
             if first is None:
-                first, index["first"] = solved, i + 1
+                first, kept = solved, i + 1
             if start.cycle + 1 >= cycles:
-                chosen, how, index["chosen"] = solved, "(the last cycle: no next step to check)", i + 1
+                chosen, how, kept = solved, "(the last cycle: no next step to check)", i + 1
                 break
             if left() <= 0:
                 break  # no time left for a check: the first candidate that converged is kept
@@ -129,7 +128,8 @@ class CheckedLoop(RhpLoop):
                 check = self._solve_with(terrain, nxt, next_objectives[0], history[-1] if history else None, left())
                 solve_time += check.report.solve_time_s
                 if check.result is not None and check.result.converged:
-                    chosen, next_solved, how, index["chosen"] = solved, check, "passed the next-step check", i + 1
+                    chosen, how, kept = solved, "passed the next-step check", i + 1
+                    self._ahead = check
                     break
             self.rejected += 1
         chosen = chosen or first
@@ -139,9 +139,8 @@ class CheckedLoop(RhpLoop):
             status = FAILED
         else:
             status = TIMEOUT if self.online and total > start.time_budget_s else ONLINE
-        kept = index.get("chosen", index.get("first"))
         message = (f"{base.message}; objective {kept} of {len(objectives)} {how} ({tried} tried)"
                    if chosen is not None else f"{base.message} ({tried} of {len(objectives)} objectives tried)")
         report = dataclasses.replace(base, status=status, oracle_time_s=oracle_time, solve_time_s=solve_time,
                                      total_time_s=total, message=message)
-        return report, chosen.result if chosen is not None else None, next_solved
+        return report, chosen.result if chosen is not None else None

@@ -152,7 +152,6 @@ class RhpLoop:
         start = start or initial_start(terrain)
         cycles = terrain.episode_steps if max_cycles is None else min(max_cycles, terrain.episode_steps)
         history: list[SolveResult | None] = []
-        self._begin_episode()
         while start.cycle < cycles:
             report, result = self._episode_cycle(terrain, start, history, cycles)
             plan = result.plan if result is not None else None
@@ -168,9 +167,6 @@ class RhpLoop:
             start = self.next_start(start, plan)
         episode.stop_reason = "walked every step of the episode"
         return episode
-
-    def _begin_episode(self) -> None:
-        """Forget what the last episode left (a subclass's state between cycles; none here)."""
 
     def _episode_cycle(self, terrain: Terrain, start: CycleStart, history: list, cycles: int):
         """One cycle of :meth:`run_episode`, warm-started from two cycles before (``history``: the
