@@ -43,3 +43,36 @@ def test_checker_detects_a_broken_plan(baseline1_to):
     plan.contact_pos_w[4, 1, 2] += 0.05
     bad = violations(check_plan(plan, terrain))
     assert {"dynamics", "force_bounds", "unilateral", "friction", "surface_plane"} <= set(bad)
+
+
+def test_fast_step_computation_keeps_the_solution(lgrhp_to, baseline3_to):
+    """Without the residual check of its linear solves (planner.ipopt.fast_step_max_steps) Ipopt
+    takes LG-RHP to the same solution in as many iterations; the 3-step PH keeps the check."""
+    import casadi as ca
+
+    from lgrhp_planner.rhp import perfect_objective_provider
+    from lgrhp_planner.to import solver_options
+
+    def fast_step(to) -> str:
+        return solver_options.ipopt_options(to.form, to.cfg["ipopt"], None)["ipopt"]["fast_step_computation"]
+
+    assert (fast_step(lgrhp_to), fast_step(baseline3_to)) == ("yes", "no")
+    terrain = generate_terrain("CS1", 0)
+    start = initial_start(terrain)
+    objective, _ = perfect_objective_provider(terrain, 3, compiled=baseline3_to)(start)
+    loop = RhpLoop(lgrhp_to.form, objective_provider=lambda s: (objective, 0.0), compiled=lgrhp_to)
+    _, fast = loop.run_cycle(terrain, start, None)
+    assert fast.converged
+    options = solver_options.ipopt_options(lgrhp_to.form, lgrhp_to.cfg["ipopt"], lgrhp_to.deadline)
+    options["ipopt"]["fast_step_computation"] = "no"
+    checked_solver = ca.nlpsol("checked", "ipopt", {"x": lgrhp_to._x_sym, "p": lgrhp_to._p_sym, "g": lgrhp_to._g_sym,
+                                                    "f": lgrhp_to._f_sym}, options)
+    problem = loop.problem(terrain, start, objective)
+    bounds = lgrhp_to.duration_bounds(problem, loop._eps_for(terrain))
+    lbx, ubx = lgrhp_to.variable_bounds(bounds)
+    checked = checked_solver(x0=np.clip(lgrhp_to.nominal_guess(problem, bounds), lbx, ubx), p=lgrhp_to.parameters(problem),
+                             lbx=lbx, ubx=ubx, lbg=lgrhp_to.lbg, ubg=lgrhp_to.ubg)
+    assert checked_solver.stats()["success"]
+    assert abs(checked_solver.stats()["iter_count"] - fast.iterations) <= 1
+    assert float(checked["f"]) == pytest.approx(fast.cost, rel=1e-6)
+    np.testing.assert_allclose(np.array(checked["x"]).ravel(), fast.raw["x"], atol=1e-3)

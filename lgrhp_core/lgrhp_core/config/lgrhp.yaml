@@ -73,6 +73,11 @@ planner:
     # LG-RHP 17-20 either way); the data sets and evaluation tables before 2026-12-17 were made
     # with gradient-based
     nlp_scaling_method: none
+    # Ipopt's fast_step_computation (no residual computed to check each linear solve) on TOs of
+    # at most this many steps: LG-RHP and the 1-step PH take the same iterations 12-14% faster
+    # (the 2-step PH 1% fewer iterations); the 3-step PH, the ground truth, needed 23% more
+    # iterations with it and found another local optimum once, so it keeps the check
+    fast_step_max_steps: 2
     max_iter: 3000                     # the baseline's TOs (converged held-out cycles: <= 227 iterations)
     # LG-RHP's one-step TO: its converged held-out cycles took <= 62 iterations (640 cycles); a
     # cycle still unconverged at 200 is FAILED then instead of after the 250-1150 iterations

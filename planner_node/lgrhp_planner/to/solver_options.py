@@ -7,9 +7,11 @@ import casadi as ca
 
 def ipopt_options(form, ipopt_cfg: dict, iteration_callback) -> dict:
     """Ipopt through CasADi: quiet, the formulation's linear solver, LG-RHP's lower iteration cap
-    (``lgrhp_max_iter``), a wall-time cap far above any budget, and ``iteration_callback`` (the
-    cycle's deadline) called at every iteration."""
+    (``lgrhp_max_iter``), a wall-time cap far above any budget, ``iteration_callback`` (the
+    cycle's deadline) called at every iteration, and no residual check of the linear solves on
+    TOs of at most ``fast_step_max_steps`` steps."""
     ic = ipopt_cfg
+    fast_step = form.num_steps <= int(ic["fast_step_max_steps"])
     return {
         "print_time": False,
         "iteration_callback": iteration_callback,
@@ -22,6 +24,7 @@ def ipopt_options(form, ipopt_cfg: dict, iteration_callback) -> dict:
             "mu_strategy": "adaptive",
             "nlp_scaling_method": str(ic["nlp_scaling_method"]),
             **({"mumps_pivot_order": int(ic["mumps_pivot_order"])} if form.linear_solver == "mumps" else {}),
+            "fast_step_computation": "yes" if fast_step else "no",
         },
     }
 
