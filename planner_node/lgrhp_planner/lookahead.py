@@ -57,13 +57,17 @@ class CheckedLoop(RhpLoop):
 
     def __init__(self, formulation: Formulation, candidates: CandidateProvider, online: bool = True,
                  eps: float | None = None, compiled: CompiledTO | None = None,
-                 budget_fraction: float | None = None, max_iter: int | None = None) -> None:
+                 budget_fraction: float | None = None, max_iter: int | None = None,
+                 depth: int | None = None) -> None:
         self._objective: LocalObjective | None = None
         super().__init__(formulation, lambda start: (self._objective, 0.0), online=online, eps=eps, compiled=compiled)
         self.candidates = candidates
         config = load_config()["planner"]["lookahead"]
         self.budget_fraction = float(config["budget_fraction"]) if budget_fraction is None else budget_fraction
         self.max_iter = int(config["max_iter"]) if max_iter is None else max_iter
+        self.depth = int(config.get("depth", 1)) if depth is None else depth
+        if self.depth < 1:
+            raise ValueError(f"planner.lookahead.depth must be at least 1, got {self.depth}")
         self.checks = 0
         self.rejected = 0
         self._ahead: _Solved | None = None  # the next cycle, solved by the last check that passed
@@ -79,6 +83,32 @@ class CheckedLoop(RhpLoop):
             time_left = lambda: seconds_left - (time.perf_counter() - began)  # noqa: E731
         report, result = RhpLoop.run_cycle(self, terrain, start, warm, time_left, self.max_iter)
         return _Solved(start, report, result)
+
+    def _check(self, terrain: Terrain, solved: _Solved, history: list, cycles: int,
+               left: Callable[[], float]) -> tuple[bool, _Solved | None, dict]:
+        """The next-step check of a converged candidate: the next ``depth`` cycles, each planned
+        from the previous one's end with its mean objective, all converge. Returns (passed, the
+        next cycle's solve, {"solve", "oracle"} seconds spent). A deeper cycle that finds no time
+        left, or lies past the episode's end, is not checked (the levels above it passed)."""
+        spent = {"solve": 0.0, "oracle": 0.0}
+        chain = [solved]
+        for level in range(self.depth):
+            if solved.start.cycle + 1 + level >= cycles or (level > 0 and left() - sum(spent.values()) <= 0):
+                break
+            nxt = self.next_start(chain[-1].start, chain[-1].result.plan)
+            objectives, oracle_s = self.candidates(nxt)
+            spent["oracle"] += oracle_s
+            self.checks += 1
+            if not objectives:
+                return False, None, spent
+            # warm start: the solution of two cycles before the checked one (same swing foot)
+            warm = chain[-2].result if len(chain) >= 2 else (history[-1] if history else None)
+            check = self._solve_with(terrain, nxt, objectives[0], warm, left() - sum(spent.values()))
+            spent["solve"] += check.report.solve_time_s
+            if check.result is None or not check.result.converged:
+                return False, None, spent
+            chain.append(check)
+        return True, chain[1] if len(chain) > 1 else None, spent
 
     def run_episode(self, *args, **kwargs) -> Episode:
         """:meth:`RhpLoop.run_episode`, each cycle checked; nothing solved ahead carries over."""
@@ -120,17 +150,13 @@ class CheckedLoop(RhpLoop):
                 break
             if left() <= 0:
                 break  # no time left for a check: the first candidate that converged is kept
-            nxt = self.next_start(start, solved.result.plan)
-            next_objectives, t_oracle = self.candidates(nxt)
-            oracle_time += t_oracle
-            self.checks += 1
-            if next_objectives:
-                check = self._solve_with(terrain, nxt, next_objectives[0], history[-1] if history else None, left())
-                solve_time += check.report.solve_time_s
-                if check.result is not None and check.result.converged:
-                    chosen, how, kept = solved, "passed the next-step check", i + 1
-                    self._ahead = check
-                    break
+            passed, check, spent = self._check(terrain, solved, history, cycles, left)
+            solve_time += spent["solve"]
+            oracle_time += spent["oracle"]
+            if passed:
+                chosen, how, kept = solved, "passed the next-step check", i + 1
+                self._ahead = check
+                break
             self.rejected += 1
         chosen = chosen or first
         base = chosen.report if chosen is not None else solved.report

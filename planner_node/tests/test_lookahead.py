@@ -105,3 +105,33 @@ def test_no_share_of_the_budget_left_is_plain_lgrhp(lgrhp_to, objectives):
         ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
     assert not ep.failed and (loop.checks, loop.rejected) == (0, 0) and len(calls) == CYCLES
     assert all("no candidate passed the next-step check" in r.message for r in ep.reports[:-1])
+
+
+def test_a_check_two_steps_deep_sees_a_dead_end_one_step_does_not(lgrhp_to, objectives):
+    # cycle 0's first candidate aims 4 cm to the side; from there cycle 1 converges (its objective
+    # aims 3 cm to the side as well), but the start of cycle 2 it leads to gets no objective
+    poisoned0, poisoned1 = _shifted(objectives[0], 0.04), _shifted(objectives[1], 0.03)
+
+    def nearer(start, a: LocalObjective, b: LocalObjective) -> bool:
+        return np.linalg.norm(start.x0[:3] - a.target_state[:3]) < np.linalg.norm(start.x0[:3] - b.target_state[:3])
+
+    def candidates(start):
+        if start.cycle == 0:
+            return [poisoned0, objectives[0]], 1e-4
+        if start.cycle == 1 and nearer(start, poisoned0, objectives[0]):
+            return [poisoned1], 1e-4
+        if start.cycle == 2 and nearer(start, poisoned1, objectives[1]):
+            return [], 1e-4
+        return [objectives[start.cycle]], 1e-4
+
+    shallow = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0, depth=1)
+    ep = shallow.run_episode(TERRAIN, max_cycles=CYCLES)
+    assert "objective 1 of 2 passed the next-step check" in ep.reports[0].message
+    assert [r.status for r in ep.reports][-1] == FAILED and len(ep.reports) == 3, ep.stop_reason
+    deep = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0, depth=2)
+    ep = deep.run_episode(TERRAIN, max_cycles=CYCLES)
+    assert [r.status for r in ep.reports] == [ONLINE] * CYCLES, ep.stop_reason
+    assert "objective 2 of 2 passed the next-step check (2 tried)" in ep.reports[0].message
+    assert deep.rejected == 1
+    with pytest.raises(ValueError, match="depth"):
+        CheckedLoop(lgrhp_to.form, candidates, compiled=lgrhp_to, depth=0)

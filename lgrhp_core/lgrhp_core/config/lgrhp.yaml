@@ -52,8 +52,10 @@ planner:
   goal_weight: 1.0
   # LG-RHP with the next-step check (lgrhp_planner.lookahead, ./lgrhp evaluate --methods
   # lgrhp-checked): its extra candidates and checks stop at this share of the cycle's budget, and
-  # after max_iter iterations (converged LG-RHP cycles of the CS2-any evaluation: <= 59)
-  lookahead: {budget_fraction: 0.9, max_iter: 60}
+  # after max_iter iterations (converged LG-RHP cycles of the CS2-any evaluation: <= 59); depth:
+  # how many next cycles a check plans (CS2-any validation windows under Talos's bounds, one
+  # worker: depth 1 walks 51 of 72, depth 2 49)
+  lookahead: {budget_fraction: 0.9, max_iter: 60, depth: 1}
   lgrhp_eps: {CS1: 0.6, CS2: 0.15, CS2-any: 0.15, flat: 0.6, custom: 0.6}
   # ipopt, or fatrop (the same NLP in stage order, solved by a structure-exploiting interior
   # point; ./lgrhp bench planner's solver table: it needs more iterations on these TOs and does
@@ -90,7 +92,8 @@ planner:
     # the offline evaluation's tables were made before, with the primal warm start only
     dual_warm_start: true
     warm_start_push: 1.0e-6            # how far inside the bounds the warm start is pushed
-    warm_start_mu_init: 1.0e-4         # the barrier parameter a warm start begins with
+    warm_start_mu_init: 1.0e-4         # the barrier parameter a warm start begins with; Ipopt reads it only
+                                       # under the monotone barrier (mu_strategy: adaptive here ignores it)
 
 sim:
   # MuJoCo Talos (sim_node/lgrhp_sim). 1 ms steps; implicitfast integrates joint damping and the
