@@ -106,3 +106,32 @@ def test_sigkill_keeps_complete_chunks(processes, rcl_node, tmp_path):
     assert info.truncated and "TRUNCATED" in info.format()
     out = subprocess.run([sys.executable, "-m", "lgrhp_cli", "bag", "info", str(cut)], capture_output=True, text=True)
     assert out.returncode == 0 and "TRUNCATED" in out.stdout and "/test/report" in out.stdout
+
+
+def test_a_step_start_published_before_the_recorder_subscribed_is_recorded(processes, rcl_node, tmp_path):
+    """The controller may publish the first (standing) step start before the recorder's subscription
+    is matched; the step starts' history QoS (transient local) delivers it to the recorder anyway."""
+    import rclpy
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from lgrhp_msgs.msg import StepStart
+    from lgrhp_ros import topics
+
+    pub = rcl_node.create_publisher(StepStart, topics.STEP_START, topics.history_qos())
+    first = StepStart()
+    first.executed_cycle, first.plan_cycle = -1, 0
+    pub.publish(first)  # nobody listens yet
+    rclpy.spin_once(rcl_node, timeout_sec=0.01)
+    rec = start_recorder(processes, tmp_path / "bags", "late")
+    wait_for(lambda: pub.get_subscription_count() > 0, 20.0, what="the recorder to subscribe to the step starts")
+    second = StepStart()
+    second.executed_cycle, second.plan_cycle = 0, 1
+    pub.publish(second)
+    rclpy.spin_once(rcl_node, timeout_sec=0.01)
+    time.sleep(1.0)
+    assert processes.stop(rec, signal.SIGINT) == 0, rec.log_path.read_text()
+    with AnyReader([tmp_path / "bags" / "late"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        got = [reader.deserialize(raw, conn.msgtype).plan_cycle for conn, _, raw in reader.messages()
+               if conn.topic == topics.STEP_START]
+    assert got == [0, 1]

@@ -122,7 +122,7 @@ class Controller(Node):
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self.pub_cmd = self.create_publisher(JointCommand, topics.JOINT_COMMAND, qos, event_callbacks=quiet)
         self.pub_track = self.create_publisher(TrackingError, topics.TRACKING_ERROR, qos, event_callbacks=quiet)
-        self.pub_step = self.create_publisher(StepStartMsg, topics.STEP_START, qos, event_callbacks=quiet)
+        self.pub_step = self.create_publisher(StepStartMsg, topics.STEP_START, topics.history_qos(), event_callbacks=quiet)
         # raw: a state in the model's joint order is read off its bytes (lgrhp_ros.wire)
         self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, qos, raw=True)
         self.create_subscription(CentroidalPlan, topics.PLAN, self.on_plan, topics.CYCLE_DEPTH)

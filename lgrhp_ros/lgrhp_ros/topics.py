@@ -35,6 +35,14 @@ def latched_qos() -> QoSProfile:
     return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def history_qos(depth: int = CYCLE_DEPTH) -> QoSProfile:
+    """Reliable, transient local, the last ``depth`` messages kept: the step starts. A subscriber
+    that shows in the graph has not always been matched yet; the recorder, subscribed just before
+    the first (standing) step start, still gets it (it takes a topic whose publishers are all
+    transient local as transient local). Volatile subscribers (the planner) get new messages only."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def stream_qos(depth: int = 10) -> QoSProfile:
     """Reliable, volatile: the control-rate streams (robot state, joint commands), where a lost
     message would stall the synchronized simulator."""
