@@ -91,9 +91,13 @@ class CheckedLoop(RhpLoop):
         next cycle's solve, {"solve", "oracle"} seconds spent). A deeper cycle that finds no time
         left, or lies past the episode's end, is not checked (the levels above it passed)."""
         spent = {"solve": 0.0, "oracle": 0.0}
+
+        def time_left() -> float:  # the cycle's share, less what this check has spent so far
+            return left() - spent["solve"] - spent["oracle"]
+
         chain = [solved]
         for level in range(self.depth):
-            if solved.start.cycle + 1 + level >= cycles or (level > 0 and left() - sum(spent.values()) <= 0):
+            if solved.start.cycle + 1 + level >= cycles or (level > 0 and time_left() <= 0):
                 break
             nxt = self.next_start(chain[-1].start, chain[-1].result.plan)
             objectives, oracle_s = self.candidates(nxt)
@@ -103,7 +107,7 @@ class CheckedLoop(RhpLoop):
                 return False, None, spent
             # warm start: the solution of two cycles before the checked one (same swing foot)
             warm = chain[-2].result if len(chain) >= 2 else (history[-1] if history else None)
-            check = self._solve_with(terrain, nxt, objectives[0], warm, left() - sum(spent.values()))
+            check = self._solve_with(terrain, nxt, objectives[0], warm, time_left())
             spent["solve"] += check.report.solve_time_s
             if check.result is None or not check.result.converged:
                 return False, None, spent
