@@ -20,6 +20,13 @@ LG-RHP would. Offline the next cycle starts from exactly the state the check pla
 reuses the check's solution instead of solving it again: a check that passes costs nothing extra
 over the two cycles.
 
+Fallback (``planner.lookahead.fallback_prediction_steps``, 0: none): when the oracle's own
+objective (the first candidate) does not pass, the cycle next solves the baseline with that many
+prediction steps (no oracle; its horizon holds the next step), limited in wall time to
+``fallback_budget_fraction`` of the budget. If it converges its executed step is the cycle's
+plan; if not, the ensemble members' objectives follow. A fallback's solution does not
+warm-start a later LG-RHP cycle (another NLP), only a later fallback.
+
 The candidate provider answers a cycle start with (objectives, oracle time [s]); an empty list
 means the oracle had none (bad input).
 """
@@ -35,7 +42,7 @@ from lgrhp_core.config import load_config
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT, CycleReport, CycleStart, LocalObjective
 from lgrhp_core.terrain import Terrain
 from lgrhp_planner.rhp import Episode, RhpLoop
-from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
+from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult, baseline
 
 CandidateProvider = Callable[[CycleStart], tuple[list[LocalObjective], float]]
 
@@ -58,7 +65,8 @@ class CheckedLoop(RhpLoop):
     def __init__(self, formulation: Formulation, candidates: CandidateProvider, online: bool = True,
                  eps: float | None = None, compiled: CompiledTO | None = None,
                  budget_fraction: float | None = None, max_iter: int | None = None,
-                 depth: int | None = None) -> None:
+                 depth: int | None = None, fallback_prediction_steps: int | None = None,
+                 fallback_budget_fraction: float | None = None) -> None:
         self._objective: LocalObjective | None = None
         super().__init__(formulation, lambda start: (self._objective, 0.0), online=online, eps=eps, compiled=compiled)
         self.candidates = candidates
@@ -68,8 +76,17 @@ class CheckedLoop(RhpLoop):
         self.depth = int(config.get("depth", 1)) if depth is None else depth
         if self.depth < 1:
             raise ValueError(f"planner.lookahead.depth must be at least 1, got {self.depth}")
+        steps = int(config.get("fallback_prediction_steps", 0)) if fallback_prediction_steps is None else fallback_prediction_steps
+        self.fallback_budget_fraction = (float(config.get("fallback_budget_fraction", self.budget_fraction))
+                                         if fallback_budget_fraction is None else fallback_budget_fraction)
+        self._fallback = None
+        if steps > 0:
+            fallback = baseline(steps)
+            self._fallback = RhpLoop(fallback, online=online, compiled=fallback.built())
+        self._fallback_results: dict[int, SolveResult] = {}  # the fallback's own solutions, by cycle (its warm starts)
         self.checks = 0
         self.rejected = 0
+        self.fallbacks = 0  # cycles whose plan is the fallback's
         self._ahead: _Solved | None = None  # the next cycle, solved by the last check that passed
 
     def _solve_with(self, terrain: Terrain, start: CycleStart, objective: LocalObjective | None,
@@ -82,6 +99,17 @@ class CheckedLoop(RhpLoop):
             began = time.perf_counter()
             time_left = lambda: seconds_left - (time.perf_counter() - began)  # noqa: E731
         report, result = RhpLoop.run_cycle(self, terrain, start, warm, time_left, self.max_iter)
+        return _Solved(start, report, result)
+
+    def _solve_fallback(self, terrain: Terrain, start: CycleStart, left: Callable[[], float]) -> _Solved:
+        """The fallback's solve of this cycle, limited to what is left of the cycle's share and to
+        ``fallback_budget_fraction`` of its budget."""
+        cap_s = self.fallback_budget_fraction * start.time_budget_s
+        report, result = self._fallback.run_cycle(terrain, start, self._fallback_results.get(start.cycle - 2),
+                                                  lambda: min(left(), cap_s))
+        if result is not None and result.converged:
+            self._fallback_results[start.cycle] = result
+            result = dataclasses.replace(result, raw=None)  # not a warm start for the LG-RHP TO
         return _Solved(start, report, result)
 
     def _check(self, terrain: Terrain, solved: _Solved, history: list, cycles: int,
@@ -117,6 +145,7 @@ class CheckedLoop(RhpLoop):
     def run_episode(self, *args, **kwargs) -> Episode:
         """:meth:`RhpLoop.run_episode`, each cycle checked; nothing solved ahead carries over."""
         self._ahead = None
+        self._fallback_results = {}
         return super().run_episode(*args, **kwargs)
 
     def _episode_cycle(self, terrain: Terrain, start: CycleStart, history: list,
@@ -135,15 +164,27 @@ class CheckedLoop(RhpLoop):
         def left() -> float:
             return cap_s - oracle_time - solve_time
 
+        # the oracle's objective, then the fallback (if any), then the ensemble members' objectives
+        attempts = list(enumerate(objectives))
+        if self._fallback is not None:
+            attempts.insert(1, (-1, None))
         tried = 0
-        for i, objective in enumerate(objectives):
-            if i > 0 and left() <= 0:
+        for n, (i, objective) in enumerate(attempts):
+            if n > 0 and left() <= 0:
                 break
+            if objective is None:  # the fallback: its horizon holds the next step, it needs no check
+                solved = self._solve_fallback(terrain, start, left)
+                solve_time += solved.report.solve_time_s
+                if solved.result is not None and solved.result.converged:
+                    chosen, how, kept = solved, f"did not pass; the fallback ({self._fallback.form.name}) converged", 1
+                    self.fallbacks += 1
+                    break
+                continue
             tried = i + 1
             if i == 0 and ahead is not None and _same_start(ahead.start, start):
                 solved = ahead  # planned (and charged) by the previous cycle's check
             else:
-                solved = self._solve_with(terrain, start, objective, warm, left() if i > 0 else None)
+                solved = self._solve_with(terrain, start, objective, warm, left() if n > 0 else None)
                 solve_time += solved.report.solve_time_s
             if solved.result is None or not solved.result.converged:
                 continue

@@ -60,7 +60,8 @@ def test_a_candidate_whose_next_step_fails_is_passed_over(lgrhp_to, objectives):
         first = poisoned if start.cycle == 1 else objectives[start.cycle]
         return [first, objectives[start.cycle]], 1e-4
 
-    loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0)
+    loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0,
+                       fallback_prediction_steps=0)
     with _counting(loop) as calls:
         ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
     assert [r.status for r in ep.reports] == [ONLINE] * CYCLES, ep.stop_reason
@@ -79,7 +80,7 @@ def test_a_candidate_whose_next_step_fails_is_passed_over(lgrhp_to, objectives):
 
 def test_reusing_the_check_plans_what_a_plain_loop_plans(lgrhp_to, objectives):
     checked = CheckedLoop(lgrhp_to.form, lambda s: ([objectives[s.cycle]], 0.0), online=False, compiled=lgrhp_to,
-                          budget_fraction=100.0)
+                          budget_fraction=100.0, fallback_prediction_steps=0)
     plain = RhpLoop(lgrhp_to.form, lambda s: (objectives[s.cycle], 0.0), online=False, compiled=lgrhp_to)
     a, b = checked.run_episode(TERRAIN, max_cycles=CYCLES), plain.run_episode(TERRAIN, max_cycles=CYCLES)
     assert not a.failed and not b.failed
@@ -89,7 +90,7 @@ def test_reusing_the_check_plans_what_a_plain_loop_plans(lgrhp_to, objectives):
 
 
 def test_no_candidate_is_a_failed_cycle(lgrhp_to):
-    loop = CheckedLoop(lgrhp_to.form, lambda s: ([], 0.0), online=False, compiled=lgrhp_to)
+    loop = CheckedLoop(lgrhp_to.form, lambda s: ([], 0.0), online=False, compiled=lgrhp_to, fallback_prediction_steps=0)
     ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
     assert len(ep.reports) == 1 and ep.reports[0].status == FAILED
     assert "no local objective" in ep.reports[0].message
@@ -100,11 +101,43 @@ def test_no_share_of_the_budget_left_is_plain_lgrhp(lgrhp_to, objectives):
     def candidates(start):
         return [_shifted(objectives[start.cycle], 0.02), objectives[start.cycle]], 0.0
 
-    loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=0.0)
+    loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=0.0,
+                       fallback_prediction_steps=0)
     with _counting(loop) as calls:
         ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
     assert not ep.failed and (loop.checks, loop.rejected) == (0, 0) and len(calls) == CYCLES
     assert all("no candidate passed the next-step check" in r.message for r in ep.reports[:-1])
+
+
+def test_the_fallback_plans_a_cycle_whose_objective_fails_the_check(lgrhp_to, baseline1_to, objectives):
+    # as in the first test, cycle 1's oracle objective leads where the next cycle gets no objective;
+    # with the 1-step PH as fallback, cycle 1 executes the PH's step, not the ensemble's second candidate
+    poisoned = _shifted(objectives[1], 0.04)
+
+    def candidates(start):
+        if start.cycle == 2 and (np.linalg.norm(start.x0[:3] - poisoned.target_state[:3])
+                                 < np.linalg.norm(start.x0[:3] - objectives[1].target_state[:3])):
+            return [], 0.0
+        first = poisoned if start.cycle == 1 else objectives[start.cycle]
+        return [first, objectives[start.cycle]], 1e-4
+
+    loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0,
+                       fallback_prediction_steps=1, fallback_budget_fraction=100.0)
+    ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
+    assert [r.status for r in ep.reports] == [ONLINE] * CYCLES, ep.stop_reason
+    assert "objective 1 of 2 did not pass; the fallback (baseline_ph1) converged" in ep.reports[1].message
+    assert (loop.fallbacks, ep.reports[1].horizon_steps) == (1, 2)
+    assert ep.reports[1].solve_time_s > 0.0
+    # its step is the 1-step PH's own plan from that start; the LG-RHP cycle two later did not
+    # warm-start from it (another NLP): it converged from the nominal guess
+    own = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to).run_cycle(TERRAIN, ep.starts[1], None)[1]
+    np.testing.assert_allclose(ep.plans[1].com_pos_w, own.plan.com_pos_w, atol=1e-6)
+    assert ep.plans[3] is not None and ep.reports[3].method == lgrhp_to.form.name
+    # with no share of the budget for it, the fallback is skipped and the second candidate kept
+    loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0,
+                       fallback_prediction_steps=1, fallback_budget_fraction=0.0)
+    ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
+    assert "objective 2 of 2 passed the next-step check (2 tried)" in ep.reports[1].message and loop.fallbacks == 0
 
 
 def test_a_check_two_steps_deep_sees_a_dead_end_one_step_does_not(lgrhp_to, objectives):
@@ -124,11 +157,13 @@ def test_a_check_two_steps_deep_sees_a_dead_end_one_step_does_not(lgrhp_to, obje
             return [], 1e-4
         return [objectives[start.cycle]], 1e-4
 
-    shallow = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0, depth=1)
+    shallow = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0, depth=1,
+                          fallback_prediction_steps=0)
     ep = shallow.run_episode(TERRAIN, max_cycles=CYCLES)
     assert "objective 1 of 2 passed the next-step check" in ep.reports[0].message
     assert [r.status for r in ep.reports][-1] == FAILED and len(ep.reports) == 3, ep.stop_reason
-    deep = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0, depth=2)
+    deep = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0, depth=2,
+                       fallback_prediction_steps=0)
     ep = deep.run_episode(TERRAIN, max_cycles=CYCLES)
     assert [r.status for r in ep.reports] == [ONLINE] * CYCLES, ep.stop_reason
     assert "objective 2 of 2 passed the next-step check (2 tried)" in ep.reports[0].message

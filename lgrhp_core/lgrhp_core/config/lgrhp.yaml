@@ -54,8 +54,10 @@ planner:
   # lgrhp-checked): its extra candidates and checks stop at this share of the cycle's budget, and
   # after max_iter iterations (converged LG-RHP cycles of the CS2-any evaluation: <= 59); depth:
   # how many next cycles a check plans (CS2-any validation windows under Talos's bounds, one
-  # worker: depth 1 walks 51 of 72, depth 2 49)
-  lookahead: {budget_fraction: 0.9, max_iter: 60, depth: 1}
+  # worker: depth 1 walks 51 of 72, depth 2 49); when the oracle's objective does not pass, the
+  # baseline with fallback_prediction_steps (0: none) is solved next, for at most
+  # fallback_budget_fraction of the budget (same windows: see docs/components.md)
+  lookahead: {budget_fraction: 0.9, max_iter: 60, depth: 1, fallback_prediction_steps: 1, fallback_budget_fraction: 0.6}
   lgrhp_eps: {CS1: 0.6, CS2: 0.15, CS2-any: 0.15, flat: 0.6, custom: 0.6}
   # ipopt, or fatrop (the same NLP in stage order, solved by a structure-exploiting interior
   # point; ./lgrhp bench planner's solver table: it needs more iterations on these TOs and does
