@@ -76,7 +76,9 @@ class CheckedLoop(RhpLoop):
         self.depth = int(config.get("depth", 1)) if depth is None else depth
         if self.depth < 1:
             raise ValueError(f"planner.lookahead.depth must be at least 1, got {self.depth}")
-        steps = int(config.get("fallback_prediction_steps", 0)) if fallback_prediction_steps is None else fallback_prediction_steps
+        steps = fallback_prediction_steps
+        if steps is None:
+            steps = int(config.get("fallback_prediction_steps", 0))
         self.fallback_budget_fraction = (float(config.get("fallback_budget_fraction", self.budget_fraction))
                                          if fallback_budget_fraction is None else fallback_budget_fraction)
         self._fallback = None
