@@ -285,13 +285,16 @@ def evaluate_terrain(task: tuple) -> dict:
         result["cycle_rows"] += [{"family": family, "terrain": terrain.name, "method": name, "cycle": r.cycle,
                                   "status": STATUS_NAMES[r.status], "time_budget_s": r.time_budget_s,
                                   "oracle_time_s": r.oracle_time_s, "solve_time_s": r.solve_time_s,
-                                  "total_time_s": r.total_time_s, "iterations": r.iterations} for r in ep.reports]
+                                  "total_time_s": r.total_time_s, "iterations": r.iterations,
+                                  "message": r.message} for r in ep.reports]
     return result
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
+    """Every row's columns, in the order they first appear (rows merged from an older file may
+    lack a newer column: empty there)."""
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for row in rows for k in row)), restval="")
         writer.writeheader()
         writer.writerows(rows)
 

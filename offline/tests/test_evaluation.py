@@ -137,6 +137,18 @@ def test_lgrhp_with_the_next_step_check(tmp_path):
     with open(tmp_path / "cycles.csv") as f:
         cycles = list(csv.DictReader(f))
     assert len(cycles) == 3 and all(float(c["solve_time_s"]) >= 0 for c in cycles)
+    # each cycle's message says which candidate it kept and why
+    assert all(" of 1 " in c["message"] for c in cycles), [c["message"] for c in cycles]
+    assert "(the last cycle: no next step to check)" in cycles[-1]["message"]
+
+
+def test_csv_rows_merged_from_an_older_file_without_a_column(tmp_path):
+    from lgrhp_offline.evaluate import write_csv
+
+    write_csv(tmp_path / "cycles.csv", [{"cycle": 0, "status": "ONLINE"}, {"cycle": 1, "status": "FAILED", "message": "why"}])
+    with open(tmp_path / "cycles.csv") as f:
+        assert list(csv.DictReader(f)) == [{"cycle": "0", "status": "ONLINE", "message": ""},
+                                           {"cycle": "1", "status": "FAILED", "message": "why"}]
 
 
 def test_rates_on_the_episodes_the_ground_truth_walks():
