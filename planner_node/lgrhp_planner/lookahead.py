@@ -170,18 +170,19 @@ class CheckedLoop(RhpLoop):
         attempts = list(enumerate(objectives))
         if self._fallback is not None:
             attempts.insert(1, (-1, None))
-        tried = 0
+        tried, fallback_failed = 0, ""
         for n, (i, objective) in enumerate(attempts):
             if n > 0 and left() <= 0:
                 break
             if objective is None:  # the fallback: its horizon holds the next step, it needs no check
-                solved = self._solve_fallback(terrain, start, left)
-                solve_time += solved.report.solve_time_s
-                if solved.result is not None and solved.result.converged:
-                    chosen, how, kept = solved, f"did not pass; the fallback ({self._fallback.form.name}) converged", 1
+                fallback = self._solve_fallback(terrain, start, left)
+                solve_time += fallback.report.solve_time_s
+                if fallback.result is not None and fallback.result.converged:
+                    chosen, how, kept = fallback, f"did not pass; the fallback ({self._fallback.form.name}) converged", 1
                     self.fallbacks += 1
                     break
-                continue
+                fallback_failed = f"; the fallback ({self._fallback.form.name}): {fallback.report.message}"
+                continue  # a failed cycle still reports its last LG-RHP solve
             tried = i + 1
             if i == 0 and ahead is not None and _same_start(ahead.start, start):
                 solved = ahead  # planned (and charged) by the previous cycle's check
@@ -214,6 +215,7 @@ class CheckedLoop(RhpLoop):
             status = TIMEOUT if self.online and total > start.time_budget_s else ONLINE
         message = (f"{base.message}; objective {kept} of {len(objectives)} {how} ({tried} tried)"
                    if chosen is not None else f"{base.message} ({tried} of {len(objectives)} objectives tried)")
+        message += fallback_failed
         report = dataclasses.replace(base, status=status, oracle_time_s=oracle_time, solve_time_s=solve_time,
                                      total_time_s=total, message=message)
         return report, chosen.result if chosen is not None else None

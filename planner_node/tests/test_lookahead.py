@@ -138,6 +138,7 @@ def test_the_fallback_plans_a_cycle_whose_objective_fails_the_check(lgrhp_to, ba
                        fallback_prediction_steps=1, fallback_budget_fraction=0.0)
     ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
     assert "objective 2 of 2 passed the next-step check (2 tried)" in ep.reports[1].message and loop.fallbacks == 0
+    assert ep.reports[1].message.endswith("; the fallback (baseline_ph1): no time left for the TO (0.000 s to the deadline)")
 
 
 def test_a_check_two_steps_deep_sees_a_dead_end_one_step_does_not(lgrhp_to, objectives):
