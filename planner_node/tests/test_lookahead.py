@@ -31,6 +31,21 @@ def _shifted(objective: LocalObjective, dy_m: float) -> LocalObjective:
     return LocalObjective(x, objective.contact_pos_w.copy(), objective.phase_durations_s.copy())
 
 
+def _poisoned_cycle_1(objectives: dict):
+    """(poisoned objective, candidate provider): cycle 1's first candidate aims 4 cm to the side
+    and its second is the feasible one; a cycle-2 start nearer the poisoned target gets none."""
+    poisoned = _shifted(objectives[1], 0.04)
+
+    def candidates(start):
+        if start.cycle == 2 and (np.linalg.norm(start.x0[:3] - poisoned.target_state[:3])
+                                 < np.linalg.norm(start.x0[:3] - objectives[1].target_state[:3])):
+            return [], 0.0
+        first = poisoned if start.cycle == 1 else objectives[start.cycle]
+        return [first, objectives[start.cycle]], 1e-4
+
+    return poisoned, candidates
+
+
 @contextlib.contextmanager
 def _counting(loop):
     """Counts the loop's TO solves (a list with one entry per solve)."""
@@ -51,15 +66,7 @@ def _counting(loop):
 def test_a_candidate_whose_next_step_fails_is_passed_over(lgrhp_to, objectives):
     # cycle 1's first candidate aims 4 cm to the side; a start that ends there gets no objective,
     # so its next-step check fails, and the second candidate (the feasible one) must be kept
-    poisoned = _shifted(objectives[1], 0.04)
-
-    def candidates(start):
-        if start.cycle == 2 and (np.linalg.norm(start.x0[:3] - poisoned.target_state[:3])
-                                 < np.linalg.norm(start.x0[:3] - objectives[1].target_state[:3])):
-            return [], 0.0
-        first = poisoned if start.cycle == 1 else objectives[start.cycle]
-        return [first, objectives[start.cycle]], 1e-4
-
+    poisoned, candidates = _poisoned_cycle_1(objectives)
     loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0,
                        fallback_prediction_steps=0)
     with _counting(loop) as calls:
@@ -112,15 +119,7 @@ def test_no_share_of_the_budget_left_is_plain_lgrhp(lgrhp_to, objectives):
 def test_the_fallback_plans_a_cycle_whose_objective_fails_the_check(lgrhp_to, baseline1_to, objectives):
     # as in the first test, cycle 1's oracle objective leads where the next cycle gets no objective;
     # with the 1-step PH as fallback, cycle 1 executes the PH's step, not the ensemble's second candidate
-    poisoned = _shifted(objectives[1], 0.04)
-
-    def candidates(start):
-        if start.cycle == 2 and (np.linalg.norm(start.x0[:3] - poisoned.target_state[:3])
-                                 < np.linalg.norm(start.x0[:3] - objectives[1].target_state[:3])):
-            return [], 0.0
-        first = poisoned if start.cycle == 1 else objectives[start.cycle]
-        return [first, objectives[start.cycle]], 1e-4
-
+    _, candidates = _poisoned_cycle_1(objectives)
     loop = CheckedLoop(lgrhp_to.form, candidates, online=False, compiled=lgrhp_to, budget_fraction=100.0,
                        fallback_prediction_steps=1, fallback_budget_fraction=100.0)
     ep = loop.run_episode(TERRAIN, max_cycles=CYCLES)
