@@ -61,3 +61,22 @@ def test_a_node_logs_its_cpu_time_on_the_way_out(processes, ros_env):
     assert 0.05 < cpu_s < 2 * wall_s, times
     line = format_node_cpu(times, sim_time_s=None)
     assert line.startswith("CPU time per node [s]: terrain ") and "cores busy" in line, line
+
+
+def test_a_subscription_whose_node_is_not_named_yet_is_nobodys(rcl_node, monkeypatch):
+    """subscriber_names: a subscription discovered before the message naming its node (rmw's
+    ``_NODE_NAME_UNKNOWN_``) is left out, so the controller does not take it for a planner (it
+    was the recorder's, in a CI run where the planner then missed the first step start)."""
+    from rclpy.topic_endpoint_info import TopicEndpointInfo
+    from std_msgs.msg import String
+
+    from lgrhp_ros.runtime import UNKNOWN_NODE_NAME, subscriber_names
+
+    topic = "/lgrhp_test/named_or_not"
+    rcl_node.create_subscription(String, topic, lambda msg: None, 1)
+    assert subscriber_names(rcl_node, topic) == {rcl_node.get_name()}
+    # the discovery race, which cannot be timed from a test: one more endpoint, its node not named yet
+    discovered = rcl_node.get_subscriptions_info_by_topic
+    unnamed = TopicEndpointInfo(node_name=UNKNOWN_NODE_NAME, topic_type="std_msgs/msg/String")
+    monkeypatch.setattr(rcl_node, "get_subscriptions_info_by_topic", lambda t: discovered(t) + [unnamed])
+    assert subscriber_names(rcl_node, topic) == {rcl_node.get_name()}

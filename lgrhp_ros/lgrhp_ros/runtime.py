@@ -39,10 +39,17 @@ CPU_LINE_PATTERN = re.compile(r"\[([\w-]+)\] CPU time ([0-9.]+) s in ([0-9.]+|na
 OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE, SCENE_NODE})
 
 
+#: the name rmw gives a subscription whose node its participant has not identified yet: the
+#: endpoint is discovered before the graph message naming its node (seen in CI: the recorder's
+#: subscription, still unnamed, looked like a planner to the controller)
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
+
+
 def subscriber_names(node, topic: str) -> set[str]:
     """Names of the nodes subscribed to ``topic``, as ``node``'s DDS participant has discovered
-    them (discovery is per pair of processes and can lag seconds behind a node's start)."""
-    return {info.node_name for info in node.get_subscriptions_info_by_topic(topic)}
+    them (discovery is per pair of processes and can lag seconds behind a node's start). A
+    subscription whose node is not named yet is left out: it is not known whose it is."""
+    return {info.node_name for info in node.get_subscriptions_info_by_topic(topic)} - {UNKNOWN_NODE_NAME}
 
 
 def node_defaults(node_name: str) -> dict:
