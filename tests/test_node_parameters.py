@@ -65,8 +65,8 @@ def test_a_node_logs_its_cpu_time_on_the_way_out(processes, ros_env):
 
 def test_a_subscription_whose_node_is_not_named_yet_is_nobodys(rcl_node, monkeypatch):
     """subscriber_names: a subscription discovered before the message naming its node (rmw's
-    ``_NODE_NAME_UNKNOWN_``) is left out, so the controller does not take it for a planner (it
-    was the recorder's, in a CI run where the planner then missed the first step start)."""
+    ``_NODE_NAME_UNKNOWN_``) is left out, so the controller does not take it for a planner (in a
+    CI run an observer's unnamed subscription did, and the planner missed the first step start)."""
     from rclpy.topic_endpoint_info import TopicEndpointInfo
     from std_msgs.msg import String
 

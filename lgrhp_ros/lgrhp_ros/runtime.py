@@ -40,8 +40,8 @@ OBSERVER_NODES = frozenset({RECORDER_NODE, TERRAIN_NODE, SCENE_NODE})
 
 
 #: the name rmw gives a subscription whose node its participant has not identified yet: the
-#: endpoint is discovered before the graph message naming its node (seen in CI: the recorder's
-#: subscription, still unnamed, looked like a planner to the controller)
+#: endpoint is discovered before the graph message naming its node (seen in CI: such a
+#: subscription of an observer node looked like a planner to the controller)
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 
 
