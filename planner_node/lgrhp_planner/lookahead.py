@@ -71,16 +71,17 @@ class CheckedLoop(RhpLoop):
         super().__init__(formulation, lambda start: (self._objective, 0.0), online=online, eps=eps, compiled=compiled)
         self.candidates = candidates
         config = load_config()["planner"]["lookahead"]
-        self.budget_fraction = float(config["budget_fraction"]) if budget_fraction is None else budget_fraction
-        self.max_iter = int(config["max_iter"]) if max_iter is None else max_iter
-        self.depth = int(config.get("depth", 1)) if depth is None else depth
+
+        def setting(value, name: str):  # an argument given, else the config's planner.lookahead.<name>
+            return config[name] if value is None else value
+
+        self.budget_fraction = float(setting(budget_fraction, "budget_fraction"))
+        self.max_iter = int(setting(max_iter, "max_iter"))
+        self.depth = int(setting(depth, "depth"))
         if self.depth < 1:
             raise ValueError(f"planner.lookahead.depth must be at least 1, got {self.depth}")
-        steps = fallback_prediction_steps
-        if steps is None:
-            steps = int(config.get("fallback_prediction_steps", 0))
-        self.fallback_budget_fraction = (float(config.get("fallback_budget_fraction", self.budget_fraction))
-                                         if fallback_budget_fraction is None else fallback_budget_fraction)
+        steps = int(setting(fallback_prediction_steps, "fallback_prediction_steps"))
+        self.fallback_budget_fraction = float(setting(fallback_budget_fraction, "fallback_budget_fraction"))
         self._fallback = None
         if steps > 0:
             fallback = baseline(steps)
