@@ -43,10 +43,9 @@ def test_lean_executor_refuses_a_node_with_services(rcl_node):
         LeanExecutor(rcl_node)
 
 
-def test_a_batching_executor_wakes_once_per_period_and_loses_no_message(ros_env):
-    """The recorder's way of spinning: messages published at ~1 kHz all arrive, in order, with
-    one wake-up per batch period instead of one per message, and the ones still queued when
-    the node is stopped are taken too."""
+def _run_batching_listener(publish) -> tuple[list, list]:
+    """(the messages a batching listener (batch period 0.03 s, queue depth 1000) received, its
+    wake-ups) while ``publish(pub)`` publishes Float64 messages, stopped right after it."""
     import threading
 
     import rclpy
@@ -80,16 +79,51 @@ def test_a_batching_executor_wakes_once_per_period_and_loses_no_message(ros_env)
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             time.sleep(0.01)
         wakes.clear()
-        n = 300
-        for i in range(n):
-            pub.publish(Float64(data=float(i)))
-            time.sleep(0.001)
+        publish(pub)
         time.sleep(0.005)  # delivered, but (likely) not taken: the executor sleeps
         rclpy.shutdown(context=context)  # ends spin() as a SIGINT would; what is queued is taken
         thread.join(timeout=5.0)
         assert not thread.is_alive()
-        assert received == [float(i) for i in range(n)]  # every message, in order, none twice
-        assert len(wakes) < n / 3, f"{len(wakes)} wake-ups for {n} messages"
+        return received, wakes
     finally:
         if context.ok():
             rclpy.shutdown(context=context)
+
+
+def test_a_batching_executor_wakes_once_per_period_and_loses_no_message(ros_env):
+    """The recorder's way of spinning: messages published at ~1 kHz all arrive, in order, with
+    one wake-up per batch period instead of one per message, and the ones still queued when
+    the node is stopped are taken too."""
+    from std_msgs.msg import Float64
+
+    n = 300
+
+    def publish(pub):
+        for i in range(n):
+            pub.publish(Float64(data=float(i)))
+            time.sleep(0.001)
+
+    received, wakes = _run_batching_listener(publish)
+    assert received == [float(i) for i in range(n)]  # every message, in order, none twice
+    assert len(wakes) < n / 3, f"{len(wakes)} wake-ups for {n} messages"
+
+
+def test_a_batching_executor_keeps_up_with_more_messages_than_max_taken_per_period(ros_env):
+    """Messages coming far faster than ``MAX_TAKEN`` per batch period (about 100 per 10 ms, a
+    graph running fast): the queue (depth 1000) never overflows, because a wake-up takes all it
+    holds. With ``MAX_TAKEN`` per wake-up most of these 4000 were lost."""
+    from std_msgs.msg import Float64
+
+    from lgrhp_ros.executor import MAX_TAKEN
+
+    n, burst = 4000, 100
+    assert burst > 3 * MAX_TAKEN  # far more per period than the non-batching limit takes
+
+    def publish(pub):
+        for i in range(n):
+            pub.publish(Float64(data=float(i)))
+            if i % burst == burst - 1:
+                time.sleep(0.01)
+
+    received, _ = _run_batching_listener(publish)
+    assert received == [float(i) for i in range(n)]

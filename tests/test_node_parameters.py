@@ -80,3 +80,31 @@ def test_a_subscription_whose_node_is_not_named_yet_is_nobodys(rcl_node, monkeyp
     unnamed = TopicEndpointInfo(node_name=UNKNOWN_NODE_NAME, topic_type="std_msgs/msg/String")
     monkeypatch.setattr(rcl_node, "get_subscriptions_info_by_topic", lambda t: discovered(t) + [unnamed])
     assert subscriber_names(rcl_node, topic) == {rcl_node.get_name()}
+
+
+def test_a_node_runs_under_sched_fifo_when_permitted(processes, ros_env, tmp_path):
+    """``realtime_priority``: the recorder's (and the controller's) thread runs SCHED_FIFO at that
+    priority where the machine permits it, and with normal scheduling, saying why, where not;
+    0 leaves the scheduling alone."""
+    import os
+
+    from ros_helpers import wait_for
+
+    def started(name: str, priority: int):
+        proc = processes.start(name, [venv_script("lgrhp-recorder"), "--ros-args", "-p", f"output_dir:={tmp_path}",
+                                      "-p", f"bag_name:={name}", "-p", f"realtime_priority:={priority}"], env=ros_env)
+        wait_for(lambda: "recording into" in proc.log_path.read_text(), 60, what="the recorder's start")
+        return proc, proc.log_path.read_text()
+
+    proc, log = started("rt", 30)
+    if "SCHED_FIFO priority 30" in log:
+        assert os.sched_getscheduler(proc.pid) == os.SCHED_FIFO
+        assert os.sched_getparam(proc.pid).sched_priority == 30
+    else:
+        assert "normal scheduling (SCHED_FIFO 30 not permitted" in log, log
+        assert os.sched_getscheduler(proc.pid) == os.SCHED_OTHER
+    assert processes.stop(proc) == 0, proc.log_path.read_text()
+    proc, log = started("normal", 0)
+    assert "(normal scheduling)" in log, log
+    assert os.sched_getscheduler(proc.pid) == os.SCHED_OTHER
+    assert processes.stop(proc) == 0, proc.log_path.read_text()

@@ -7,7 +7,10 @@ one with a best-effort publisher best-effort. A topic whose type cannot be resol
 logged once and skipped; the recorder keeps running.
 
 Parameters (defaults: the configuration's ``nodes.recorder``): ``output_dir``, ``bag_name``
-('' = ``run_<UTC time>``), ``discovery_period_s``, ``flush_period_s``, ``chunk_size_bytes``.
+('' = ``run_<UTC time>``), ``discovery_period_s``, ``flush_period_s``, ``chunk_size_bytes``,
+``realtime_priority`` (SCHED_FIFO when permitted, below the controller's: beside a real-time
+controller a normal-priority recorder lost runs of up to 140 messages of the 500 Hz topics,
+:func:`lgrhp_ros.runtime.use_realtime_priority`).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from lgrhp_bags.msgdefs import UnknownMessageTypeError, full_definition, message_class
 from lgrhp_bags.writer import BagWriter
 from lgrhp_ros.executor import lean_node_options
-from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node
+from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, use_realtime_priority
 
 
 def offered_qos_yaml(profiles) -> str:
@@ -54,7 +57,8 @@ class Recorder(Node):
         self.writer = BagWriter(Path(p["output_dir"]) / name, chunk_size_bytes=int(p["chunk_size_bytes"]))
         self._subs = {}
         self._rejected: set[str] = set()
-        self.get_logger().info(f"recording into {self.writer.folder}")
+        scheduling = use_realtime_priority(int(p["realtime_priority"]))
+        self.get_logger().info(f"recording into {self.writer.folder} ({scheduling})")
         self.discover()
         self.create_timer(period, self.discover)
         self.create_timer(flush, self.writer.flush)

@@ -29,7 +29,8 @@ that terrain's start footholds (the simulator has put the robot there); after th
 it exits 0.
 
 Parameters: ``mode`` ('synchronized' | 'realtime'), ``expected_cycles``, ``episodes``, ``final_stand_s``,
-``tracking_error_period_s``, ``command_latency_periods``, ``wait_for_planner_s``, and the loop's
+``tracking_error_period_s``, ``command_latency_periods``, ``wait_for_planner_s``, ``realtime_priority``
+(SCHED_FIFO when permitted, :func:`lgrhp_ros.runtime.use_realtime_priority`), and the loop's
 timing ``standing_budget_s``, ``fallback_stand_s``, ``max_attempts``, ``verdict_timeout_s``
 (defaults: the config's ``controller.loop``); the fall threshold is the config's
 ``controller.fall_com_error_m``.
@@ -62,7 +63,8 @@ from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics, wire
 from lgrhp_ros.executor import lean_node_options
-from lgrhp_ros.runtime import OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names
+from lgrhp_ros.runtime import (OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names,
+                               use_realtime_priority)
 
 
 class MeasuredState(NamedTuple):
@@ -136,8 +138,11 @@ class Controller(Node):
         self.state_layout = wire.robot_state_layout(self.names)
         self.tracking_msg = TrackingError()
         self.tracking_msg.header.frame_id = "world"
-        self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints; "
-                               f"{self.expected_cycles or 'no'} steps to walk); waiting for the simulator")
+        # the 500 Hz loop ahead of the other nodes on the cores (this thread; the middleware's
+        # threads, started before, keep theirs)
+        self.scheduling = use_realtime_priority(int(p["realtime_priority"]))
+        self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints; {self.expected_cycles or 'no'} steps "
+                               f"to walk; {self.scheduling}); waiting for the simulator")
 
     # -- the planner's side ------------------------------------------------------------
     def on_terrain(self, msg) -> None:

@@ -6,7 +6,8 @@ bookkeeping was about half of the controller's and 40% of the simulator's time (
 py-spy). :class:`LeanExecutor` keeps one rcl wait set for the node's subscriptions, timers,
 guard conditions and waitables (QoS event handlers), re-adds the entities before each wait (as
 rcl requires) and calls the callbacks directly, in the order timers, subscriptions (up to
-``MAX_TAKEN`` queued messages each per wake-up), guard conditions, waitables. It rebuilds the
+``MAX_TAKEN`` queued messages each per wake-up; a batching executor up to each queue's depth),
+guard conditions, waitables. It rebuilds the
 wait set when the node's entities change (e.g. a timer created in a callback). It has no
 callback groups, services or clients: a node with services or clients is refused. SIGINT /
 SIGTERM wake it through rclpy's signal guard condition and end ``spin`` with
@@ -15,7 +16,10 @@ SIGTERM wake it through rclpy's signal guard condition and end ``spin`` with
 ``batch_period_s`` > 0 (the nodes that only listen: recorder, scene, terrain node): after each
 wake-up the executor sleeps that long, so that it wakes at most 1 / batch_period_s times a second
 and takes what came meanwhile from the subscriptions' queues (their QoS depth must hold a
-period's messages); when it stops it takes what is still queued. Each wake-up costs a wait set
+period's messages), as many as each queue holds, so that a faster graph cannot outrun it (with
+``MAX_TAKEN`` per wake-up the recorder took at most ~1300 messages a second of each topic and
+lost messages of the 500 Hz topics once the graph ran at 2.5 times real time); when it stops it
+takes what is still queued. Each wake-up costs a wait set
 round trip through the middleware, about as much as a message's callback, and a node that
 answers nobody need not wake for every one of the 1000 messages a second of the 500 Hz loop.
 Its timers run up to one period late.
@@ -31,6 +35,9 @@ _MESSAGE_ONLY = None  # rclpy's Subscription.CallbackType.MessageOnly, set on fi
 
 #: at most this many messages of one subscription are taken per wake-up
 MAX_TAKEN = 20
+
+#: a batching executor's messages per wake-up from a keep-all subscription (no depth to go by)
+BATCH_KEEP_ALL_TAKEN = 10_000
 
 #: how long one wait may block before the shutdown flag is looked at again [s]
 WAIT_TIMEOUT_S = 0.1
@@ -90,7 +97,16 @@ class LeanExecutor:
         self._sub_handles = [sub.handle for sub in subs]
         self._timer_handles = [tmr.handle for tmr in timers]
         self._guard_handles = [gc.handle for gc in guards] + [self._sigint_gc.handle]
-        self._subs_by_pointer = {h.pointer: (h, sub) for h, sub in zip(self._sub_handles, subs)}
+        # per subscription: its handle and how many of its messages one wake-up takes
+        self._subs_by_pointer = {h.pointer: (h, sub, self._take_limit(sub)) for h, sub in zip(self._sub_handles, subs)}
+
+    def _take_limit(self, sub) -> int:
+        """Messages of ``sub`` taken per wake-up: ``MAX_TAKEN``, or for a batching executor all
+        its queue can hold (its QoS depth; a keep-all queue ``BATCH_KEEP_ALL_TAKEN``)."""
+        if self.batch_period_s <= 0:
+            return MAX_TAKEN
+        depth = int(sub.qos_profile.depth)
+        return max(depth, MAX_TAKEN) if depth > 0 else BATCH_KEEP_ALL_TAKEN
 
     def spin_once(self, timeout_s: float = WAIT_TIMEOUT_S) -> None:
         """Wait up to ``timeout_s`` for work and run every callback that is ready."""
@@ -122,9 +138,9 @@ class LeanExecutor:
                     tmr.handle.call_timer()
                     tmr.callback()
         for pointer in ready_subs:
-            # up to MAX_TAKEN queued messages: a busy subscriber (the recorder) needs fewer waits,
-            # and its timers still run when messages come faster than it takes them
-            self._take(*self._subs_by_pointer[pointer], MAX_TAKEN)
+            # a bounded number of queued messages: a busy subscriber needs fewer waits, and its
+            # timers still run when messages come faster than it takes them
+            self._take(*self._subs_by_pointer[pointer])
         if ready_guards:
             for gc in self._guards:
                 if gc.handle.pointer in ready_guards and gc.callback is not None:

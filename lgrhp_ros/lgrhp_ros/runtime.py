@@ -83,6 +83,25 @@ def die_with_the_launcher() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+def use_realtime_priority(priority: int) -> str:
+    """Run the calling thread (and the threads it starts from now on) under SCHED_FIFO at
+    ``priority`` (1-99; 0: leave the scheduling as it is), as ros2_control runs its control
+    loop. A 500 Hz node at normal priority waits for a core whenever the other nodes keep both
+    busy: in the graph the controller's tick took 0.61-0.89 ms of wall time of which only
+    0.48-0.69 ms on a core. Without the privilege (root, CAP_SYS_NICE or an ``rtprio`` limit in
+    /etc/security/limits.conf) the thread keeps normal scheduling. Returns what it did, for the
+    node's log."""
+    if priority <= 0:
+        return "normal scheduling"
+    if not hasattr(os, "sched_setscheduler"):
+        return "normal scheduling (no SCHED_FIFO on this platform)"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (PermissionError, OSError) as exc:
+        return f"normal scheduling (SCHED_FIFO {priority} not permitted: {exc.strerror or exc})"
+    return f"SCHED_FIFO priority {priority}"
+
+
 #: the longest a node's wait blocks before it looks at the context again [s]
 SHUTDOWN_POLL_S = 0.25
 

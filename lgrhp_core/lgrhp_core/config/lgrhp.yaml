@@ -193,6 +193,7 @@ nodes:
     final_stand_s: 1.0                 # stand this long after the last step
     tracking_error_period_s: 0.01
     wait_for_planner_s: 120.0          # give up when no planner listens by then
+    realtime_priority: 50              # SCHED_FIFO priority of the 500 Hz loop when permitted (0: normal)
   sim:
     mode: synchronized                 # synchronized: one control period per command; realtime
     duration_s: 0.0                    # 0: run until stopped
@@ -207,5 +208,6 @@ nodes:
   scene:
     rate_hz: 10.0                      # scene updates per simulated second (markers, live view)
     view_port: 0                       # > 0: serve the scene to Foxglove on ws://127.0.0.1:<port> (run --view)
-  recorder: {output_dir: bags, bag_name: "", discovery_period_s: 0.5, flush_period_s: 1.0, chunk_size_bytes: 262144}
+  recorder: {output_dir: bags, bag_name: "", discovery_period_s: 0.5, flush_period_s: 1.0, chunk_size_bytes: 262144,
+             realtime_priority: 40}    # below the controller's: beside a real-time controller it still takes every message
   bag_player: {bag: "", rate: 1.0, topics: [""], start_delay_s: 1.0}
