@@ -63,8 +63,7 @@ from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics, wire
 from lgrhp_ros.executor import lean_node_options
-from lgrhp_ros.runtime import (OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names,
-                               use_realtime_priority)
+from lgrhp_ros.runtime import OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names, use_realtime_priority
 
 
 class MeasuredState(NamedTuple):
