@@ -12,12 +12,24 @@ All positions and vectors are in the world frame.
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.plan import Plan
+
+
+def _read_only_zeros(*shape: int) -> np.ndarray:
+    """A zero array that no reference may change (one shared by every tick's references)."""
+    zeros = np.zeros(shape)
+    zeros.setflags(write=False)
+    return zeros
+
+
+_ZERO_TWIST = _read_only_zeros(6)
+_ZERO_FORCES = _read_only_zeros(4, 3)
 
 
 @dataclass
@@ -89,20 +101,22 @@ class SwingTrajectory:
         self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
         self.rot0 = np.asarray(rot0, float)
         self.omega_local = pin.log3(self.rot0.T @ np.asarray(rot1, float))  # rotation vector R0 -> R1
+        omega_w = self.rot0 @ self.omega_local  # constant axis: world angular velocity along it
+        self._delta = self.p1 - self.p0
+        self._delta_and_omega = np.concatenate((self._delta, omega_w))  # (6,)
+        self._exp3 = pin.exp3
         self.t0, self.duration = t0, max(t1 - t0, 1e-3)
         self.apex_z = max(self.p0[2], self.p1[2], ground_under_path_m) + clearance_m
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(pos (3,), rot (3, 3), linear+angular velocity (6,), acceleration (6,)) at time t."""
-        import pinocchio as pin
-
         T = self.duration
         s = min(max((t - self.t0) / T, 0.0), 1.0)
         b, db, ddb = _warped_min_jerk(s, *self.ACROSS)
-        delta = self.p1 - self.p0
-        pos = self.p0 + b * delta
-        vel = db / T * delta
-        acc = ddb / T**2 * delta
+        pos = self.p0 + b * self._delta
+        # the horizontal motion and the turn share the blend: [delta, omega_w] scaled, z set below
+        vel = (db / T) * self._delta_and_omega
+        acc = (ddb / T**2) * self._delta_and_omega
         if s <= 0.5:  # rise from the lift-off height
             r, dr, ddr = _warped_min_jerk(s, 0.0, self.RISE)
             base, height = self.p0[2], self.apex_z - self.p0[2]
@@ -112,9 +126,8 @@ class SwingTrajectory:
         pos[2] = base + height * r
         vel[2] = height * dr / T
         acc[2] = height * ddr / T**2
-        rot = self.rot0 @ pin.exp3(b * self.omega_local)
-        omega_w = self.rot0 @ self.omega_local  # constant axis: world angular velocity along it
-        return pos, rot, np.concatenate((vel, db / T * omega_w)), np.concatenate((acc, ddb / T**2 * omega_w))
+        rot = self.rot0 @ self._exp3(b * self.omega_local)
+        return pos, rot, vel, acc
 
 
 def footprint_path(p0: np.ndarray, p1: np.ndarray, half_size_m: tuple[float, float], samples: int = 21) -> np.ndarray:
@@ -155,7 +168,9 @@ class PlanReference:
         land_pos = plan.foot_pos_w[2] + land_rot[:, 2] * sole_height_m
         self.landing = (land_pos, land_rot)
         p0, r0 = lift_off_sole_w[self.swing_foot]
-        t_lift, t_land = self.t0 + self.durations[0], self.t0 + self.durations[0] + self.durations[1]
+        self._lift_off_s = float(self.durations[0])  # since the plan's start
+        self._touch_down_s = float(self.durations[0] + self.durations[1])
+        t_lift, t_land = self.t0 + self._lift_off_s, self.t0 + self._touch_down_s
         # the swing aims landing_depth_m into the surface: a foot that ends a hair early or high
         # still touches down by the schedule's end instead of hovering while it is given weight
         ground = terrain.max_height_m(footprint_path(p0, land_pos, foot_half_size_m)) if terrain is not None else -np.inf
@@ -165,6 +180,14 @@ class PlanReference:
         # of angular momentum about the CoM c is moment - c x force (no per-tick (8, 3) products)
         self._force_sum = plan.contact_force_w.sum(axis=1)  # (K, 3)
         self._moment_sum = np.cross(plan.contact_pos_w, plan.contact_force_w).sum(axis=1)  # (K, 3)
+        # per knot interval k: the cubic Hermite piece of the CoM in powers of s = (tau - t_k) / dt_k,
+        # com = [1, s, s^2, s^3] @ coefficients[k] (4, 3); and the angular momentum's slope
+        self._knot_times = [float(t) for t in plan.knot_times_s]
+        self._dts = np.diff(plan.knot_times_s)
+        c0, c1 = plan.com_pos_w[:-1], plan.com_pos_w[1:]
+        dv0, dv1 = self._dts[:, None] * plan.com_vel_w[:-1], self._dts[:, None] * plan.com_vel_w[1:]
+        self._com_coefficients = np.stack((c0, dv0, 3 * (c1 - c0) - 2 * dv0 - dv1, 2 * (c0 - c1) + dv0 + dv1), axis=1)
+        self._ang_mom_step = np.diff(plan.ang_mom_w, axis=0)
 
     @property
     def end_time_s(self) -> float:
@@ -172,51 +195,48 @@ class PlanReference:
 
     def _knot_interval(self, tau: float) -> tuple[int, float, float]:
         """(interval k, its start time, its length) holding time tau since the plan start."""
-        times = self.plan.knot_times_s
-        k = min(max(int(np.searchsorted(times, tau, side="right")) - 1, 0), self.end_knot - 1)
-        return k, float(times[k]), float(times[k + 1] - times[k])
+        times = self._knot_times
+        k = min(max(bisect.bisect_right(times, tau) - 1, 0), self.end_knot - 1)
+        return k, times[k], times[k + 1] - times[k]
 
     def at(self, t: float) -> CentroidalReference:
         plan = self.plan
         tau = min(max(t - self.t0, 0.0), self.duration_s)
         k, tk, dt = self._knot_interval(tau)
         s = (tau - tk) / dt
-        c0, c1 = plan.com_pos_w[k], plan.com_pos_w[k + 1]
-        v0, v1 = plan.com_vel_w[k], plan.com_vel_w[k + 1]
-        # cubic Hermite on the knot positions and velocities
-        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-        com = h00 * c0 + h10 * dt * v0 + h01 * c1 + h11 * dt * v1
-        dh00, dh10, dh01, dh11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
-        com_vel = (dh00 * c0 + dh10 * dt * v0 + dh01 * c1 + dh11 * dt * v1) / dt
+        # the cubic Hermite piece on the knot positions and velocities, and its derivative
+        coefficients = self._com_coefficients[k]
+        com = np.array((1.0, s, s * s, s * s * s)) @ coefficients
+        com_vel = np.array((0.0, 1.0 / dt, 2.0 * s / dt, 3.0 * s * s / dt)) @ coefficients
         forces = plan.contact_force_w[k]  # (8, 3) over interval k
         f = self._force_sum[k]
         com_acc = f / self.mass + self.gravity
         # sum_i (p_i - c) x f_i = sum_i p_i x f_i - c x sum_i f_i
         ang_rate = self._moment_sum[k] - np.array([com[1] * f[2] - com[2] * f[1], com[2] * f[0] - com[0] * f[2],
                                                    com[0] * f[1] - com[1] * f[0]])
-        ang = (1 - s) * plan.ang_mom_w[k] + s * plan.ang_mom_w[k + 1]
+        ang = plan.ang_mom_w[k] + s * self._ang_mom_step[k]
         return CentroidalReference(com, com_vel, com_acc, ang, ang_rate, self._feet(t, tau, forces), self.cycle)
 
     def _feet(self, t: float, tau: float, forces: np.ndarray) -> dict[int, FootReference]:
-        t_lift, t_land = self.durations[0], self.durations[0] + self.durations[1]
+        t_lift, t_land = self._lift_off_s, self._touch_down_s
         full = 2.0 * self.weight_n
         feet = {}
         for foot in (LEFT, RIGHT):
             f = forces[0:4] if foot == LEFT else forces[4:8]
             if foot != self.swing_foot:
                 pos, rot = self.stance_poses[foot]
-                feet[foot] = FootReference(True, pos, rot, np.zeros(6), np.zeros(6), full, f)
+                feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, full, f)
             elif tau < t_lift:  # pre-swing: force bound ramps down before lift-off
                 pos, rot = self.stance_poses[foot]
                 bound = full * min(1.0, max(0.0, (t_lift - tau) / self.ramp_s))
-                feet[foot] = FootReference(True, pos, rot, np.zeros(6), np.zeros(6), bound, f)
+                feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, bound, f)
             elif tau < t_land:
                 pos, rot, vel, acc = self.swing.at(t)
-                feet[foot] = FootReference(False, pos, rot, vel, acc, 0.0, np.zeros((4, 3)))
+                feet[foot] = FootReference(False, pos, rot, vel, acc, 0.0, _ZERO_FORCES)
             else:  # landing: force bound ramps up after touch-down
                 pos, rot = self.landing
                 bound = full * min(1.0, max(0.0, (tau - t_land) / self.ramp_s))
-                feet[foot] = FootReference(True, pos, rot, np.zeros(6), np.zeros(6), bound, f)
+                feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, bound, f)
         return feet
 
     def final_stance(self) -> dict:

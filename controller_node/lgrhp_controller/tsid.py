@@ -57,6 +57,9 @@ def _status_names() -> dict:
 
 _STATUS_NAMES = _status_names()
 
+#: the stance (feet in contact) of (left in contact, right in contact)
+_STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (RIGHT,), (False, False): ()}
+
 
 class QpInfeasible(RuntimeError):
     """The inverse-dynamics QP has no solution at this state."""
@@ -121,6 +124,12 @@ class WholeBodyController:
         # the legs move freely to place the CoM; the torso stays near the posture
         self.leg_joints = np.array([name.startswith("leg_") for name in list(self.qp_model.names)[2:]])
         self.qp_function_mode = str(self.cfg.get("qp_function", "compiled"))
+        # every joint of the QP's model but the free flyer has one coordinate (revolute): the
+        # posture error is a difference of angles
+        if self.qp_model.nq != self.nv_qp + 1:
+            raise ValueError(f"the QP's model has joints with more coordinates than velocities (nq {self.qp_model.nq}, "
+                             f"nv {self.nv_qp})")
+        self.joint_posture_qp = self.q_posture_qp[7:].copy()
 
     # -- kinematics -----------------------------------------------------------------------
     def sole_poses(self, q: np.ndarray) -> dict:
@@ -178,21 +187,23 @@ class WholeBodyController:
         else:
             qp.update(h, g, eq_a, eq_b, c_in, l_in, u_in)
         qp.solve()
-        status, solved = self._status(qp)
-        if not solved:
+        x, status = self._result(qp)
+        if x is None:
             # the warm-started update can end in a false infeasibility report on problems a
             # fresh solve handles (seen at contact switches): start this mode's solver over
             qp = self._qps[key][0] = self._new_qp(h.shape[0], eq_a.shape[0], c_in.shape[0])
             qp.init(h, g, eq_a, eq_b, c_in, l_in, u_in)
             qp.solve()
-            status, solved = self._status(qp)
-        return (qp.results.x.copy() if solved else None), status
+            x, status = self._result(qp)
+        return x, status
 
     @staticmethod
-    def _status(qp) -> tuple[str, bool]:
-        """(ProxSuite's status name, solved with a finite solution)."""
-        status = _STATUS_NAMES[qp.results.info.status]
-        return status, "SOLVED" in status and math.isfinite(float(qp.results.x.sum()))
+    def _result(qp) -> tuple[np.ndarray | None, str]:
+        """(the solution, or None unless solved with a finite one; ProxSuite's status name)."""
+        results = qp.results  # each attribute read of the binding costs: read once
+        status = _STATUS_NAMES[results.info.status]
+        x = np.array(results.x)
+        return (x if "SOLVED" in status and math.isfinite(float(x.sum())) else None), status
 
     def centroidal_state(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """x = [c, c_dot, L] (9,) of the FULL model at (q (nq,), v (nv,)): CoM, its velocity and
@@ -221,7 +232,7 @@ class WholeBodyController:
         q_full = q
         q, v = self._qr, self._vr  # the QP model's
         d, pin = self.data, self._pin
-        stance = tuple(f for f in (LEFT, RIGHT) if ref.feet[f].in_contact)
+        stance = _STANCES[ref.feet[LEFT].in_contact, ref.feet[RIGHT].in_contact]
         function = self._qp_function(stance)
         inputs = function.inputs
         inputs["mass_matrix_upper"][...] = d.M
@@ -236,9 +247,11 @@ class WholeBodyController:
         soles = {f: d.oMf[i] for f, i in self.sole_ids.items()}
         # the base upright, its yaw between the feet's yaws
         heading = soles[LEFT].rotation[:2, 0] + soles[RIGHT].rotation[:2, 0]
-        base_rot_des = pin.rpy.rpyToMatrix(0.0, 0.0, float(np.arctan2(heading[1], heading[0])))
+        yaw = math.atan2(heading[1], heading[0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        base_rot_des = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))  # Rz(yaw)
         inputs["base_rotation_error_w"][...] = pin.log3(base_rot_des @ d.oMf[self.base_id].rotation.T)
-        inputs["q_error"][...] = pin.difference(self.qp_model, q, self.q_posture_qp)[6:]
+        np.subtract(self.joint_posture_qp, q[7:], out=inputs["q_error"])
         inputs["com_pos_ref"][...] = ref.com_pos_w
         inputs["com_vel_ref"][...] = ref.com_vel_w
         inputs["com_acc_ref"][...] = ref.com_acc_w
@@ -295,7 +308,8 @@ class WholeBodyController:
         dv_full = np.zeros(self.nv)
         dv_full[self.v_map] = x[:nv]
         sole_pos = {f: s.translation.copy() for f, s in soles.items()}
-        return ControlOutput(np.clip(tau_full, -self.tau_max, self.tau_max), dv_full, forces, com, ang_mom, sole_pos, status)
+        np.minimum(np.maximum(tau_full, -self.tau_max, out=tau_full), self.tau_max, out=tau_full)
+        return ControlOutput(tau_full, dv_full, forces, com, ang_mom, sole_pos, status)
 
     def joint_targets(self, q: np.ndarray, v: np.ndarray, dv: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(position (na,), velocity (na,)) targets of the joint PD over the next ``dt`` [s]:
