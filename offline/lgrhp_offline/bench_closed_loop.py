@@ -13,7 +13,8 @@ for each ``--modes`` (synchronized, realtime) and ``--methods`` (LG-RHP; the bas
 paper's prediction horizon: 1 step on CS1, 2 on CS2). Per run: cycles planned and on time,
 deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, the simulator's
 real-time factor, the controller's wall time per tick (in brackets, from its log: publishing the
-command, and the tick's CPU time; the rest of the wall time the tick waited for a core); next to
+command, the tick's CPU time, the rest of the wall time the tick waited for a core, and whether
+its loop ran SCHED_FIFO, ``nodes.controller.realtime_priority``, or normal); next to
 it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the same terrain
 (``oracle_node/data/evaluation/cycles.csv``), and the machine's speed just before the run (10^7
 pure-Python additions, as ``./lgrhp bench controller``: on a shared machine it changes by the
@@ -66,6 +67,15 @@ def controller_tick_ms(log: Path) -> tuple[float, float, float]:
     if not found:
         return float("nan"), float("nan"), float("nan")
     return tuple(float(value) if value else float("nan") for value in found[-1])
+
+
+def controller_scheduling(log: Path) -> str:
+    """How the controller's loop was scheduled, from its log ("SCHED_FIFO priority 50", "normal
+    scheduling (...)"; "" where an older log does not say)."""
+    if not log.exists():
+        return ""
+    found = re.findall(r"steps to walk; ([^)]*(?:\([^)]*\))?)\); waiting for the simulator", log.read_text())
+    return found[-1] if found else ""
 
 
 def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
@@ -151,6 +161,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "exit": proc.returncode, "verdict": verdict, "sim_s": summary.get("sim_time_s", 0.0),
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
             "controller_tick_ms": controller_tick_ms(work / name / "logs" / "controller.log"),
+            "controller_scheduling": controller_scheduling(work / name / "logs" / "controller.log"),
             "node_cpu_s": {node: cpu for node, (cpu, _) in node_cpu_times(work / name / "logs").items()},
             "machine_probe_s": machine_s,
             "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],
@@ -184,7 +195,8 @@ def table(rows: list[dict], offline: dict) -> str:
             continue
         on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
         tick, publish, cpu = (list(r.get("controller_tick_ms", ())) + [float("nan")] * 3)[:3]
-        details = "; ".join(f"{value:.2f} ms" for value in (publish, cpu) if value == value)
+        details = "; ".join([f"{value:.2f} ms" for value in (publish, cpu) if value == value]
+                            + [_short_scheduling(r.get("controller_scheduling", ""))] * bool(r.get("controller_scheduling")))
         tick_text = "-" if tick != tick else f"{tick:.2f} ms" + (f" ({details})" if details else "")
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
@@ -193,6 +205,12 @@ def table(rows: list[dict], offline: dict) -> str:
             f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} | "
             f"{_machine(r)} |")
     return "\n".join(lines)
+
+
+def _short_scheduling(scheduling: str) -> str:
+    """"SCHED_FIFO priority 50" -> "FIFO 50"; normal scheduling -> "normal"."""
+    found = re.match(r"SCHED_FIFO priority (\d+)", scheduling)
+    return f"FIFO {found.group(1)}" if found else "normal"
 
 
 def _machine(run: dict) -> str:
