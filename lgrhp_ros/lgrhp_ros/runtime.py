@@ -224,5 +224,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
             os._exit(code)
         if node is not None:
             node.destroy_node()
-        rclpy.shutdown()
+        # a signal that came after the check above has shut the context down meanwhile (rclpy's
+        # handler does it on its own thread): shutting down twice raised and made the exit 1
+        rclpy.try_shutdown()
     return code
