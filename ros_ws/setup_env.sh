@@ -46,9 +46,9 @@ mkdir -p "$root/build"
   || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
 step "generating the MuJoCo Talos model"
 "$venv/bin/python" -P -m lgrhp_sim.mujoco_model >&2
-step "compiling the controller's QP functions (CasADi code generation, C compiler)"
+step "compiling the controller's QP functions and its tick (CasADi code generation, C and C++ compilers, 1-3 min)"
 "$venv/bin/python" -P -m lgrhp_controller.build_qp_functions \
-  || echo "lgrhp setup: no compiled QP functions; the controller runs them interpreted (slower)" >&2
+  || echo "lgrhp setup: not everything compiled; the controller runs the rest interpreted or in Python (slower)" >&2
 "${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"
 step "done: $(du -sh "$venv" | cut -f1) in $venv"

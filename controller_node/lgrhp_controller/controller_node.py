@@ -140,8 +140,8 @@ class Controller(Node):
         # the 500 Hz loop ahead of the other nodes on the cores (this thread; the middleware's
         # threads, started before, keep theirs)
         self.scheduling = use_realtime_priority(int(p["realtime_priority"]))
-        self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints; {self.expected_cycles or 'no'} steps "
-                               f"to walk; {self.scheduling}); waiting for the simulator")
+        self.get_logger().info(f"ready ({self.mode}; {len(self.names)} joints; {self.wbc.tick_mode} tick; "
+                               f"{self.expected_cycles or 'no'} steps to walk; {self.scheduling}); waiting for the simulator")
 
     # -- the planner's side ------------------------------------------------------------
     def on_terrain(self, msg) -> None:

@@ -185,10 +185,10 @@ def compile_library(source: Path, library: Path) -> None:
     os.replace(part, library)
 
 
-def compiled(function: ca.Function, log=None) -> ca.Function:
-    """``function`` built as C into the cache (once per generated code) and loaded from there; a
-    cached library that does not load (damaged outside this code, which writes it whole) is set
-    aside as ``*.broken`` and built again."""
+def compiled(function: ca.Function, log=None) -> tuple[ca.Function, Path]:
+    """(``function`` built as C into the cache (once per generated code) and loaded from there,
+    its library); a cached library that does not load (damaged outside this code, which writes it
+    whole) is set aside as ``*.broken`` and built again."""
     with tempfile.TemporaryDirectory() as tmp:
         source, library = generate(function, Path(tmp))
         for attempt in range(2):
@@ -197,7 +197,7 @@ def compiled(function: ca.Function, log=None) -> ca.Function:
                     log(f"compiling the QP function {function.name()} (once, ~15 s) into {library}")
                 compile_library(source, library)
             try:
-                return ca.external(function.name(), str(library))
+                return ca.external(function.name(), str(library)), library
             except RuntimeError as exc:
                 if attempt:
                     raise CompileError(f"the built {library} does not load: {exc}") from exc
@@ -214,9 +214,10 @@ class QpFunction:
 
     def __init__(self, wbc, stance: tuple, mode: str = "compiled", log=None) -> None:
         function, shapes = build(wbc, stance)
+        self.library = None  # the compiled function's shared library (its C entry point: the function's name)
         if mode == "compiled":
             try:
-                function = compiled(function, log)
+                function, self.library = compiled(function, log)
             except CompileError as exc:
                 if log:
                     log(f"{exc}: the QP function runs interpreted (about 10x slower)")

@@ -56,6 +56,7 @@ def _status_names() -> dict:
 
 
 _STATUS_NAMES = _status_names()
+_STATUS_NAMES_BY_CODE = {int(value.value): name for value, name in _STATUS_NAMES.items()}  # the compiled tick's codes
 
 #: the stance (feet in contact) of (left in contact, right in contact)
 _STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (RIGHT,), (False, False): ()}
@@ -130,6 +131,10 @@ class WholeBodyController:
             raise ValueError(f"the QP's model has joints with more coordinates than velocities (nq {self.qp_model.nq}, "
                              f"nv {self.nv_qp})")
         self.joint_posture_qp = self.q_posture_qp[7:].copy()
+        self.tick_mode = str(self.cfg.get("tick", "native"))
+        if self.tick_mode not in ("native", "python"):
+            raise ValueError(f"controller.tick: {self.tick_mode!r} is neither 'native' nor 'python'")
+        self._native = None  # the compiled tick (lgrhp_controller.native_tick), made by prepare()
 
     # -- kinematics -----------------------------------------------------------------------
     def sole_poses(self, q: np.ndarray) -> dict:
@@ -216,6 +221,8 @@ class WholeBodyController:
     def update_state(self, q: np.ndarray, v: np.ndarray) -> tuple[dict, np.ndarray]:
         """Kinematics and dynamics at (q, v) for the next :meth:`compute` with ``state_updated``;
         returns the sole poses {foot: (pos, rot)} and the CoM (3,) (what a reference needs)."""
+        if self._native is not None:
+            return self._native.update(q, v)
         self._update(q, v)
         return self._sole_placements(), self.data.com[0].copy()
 
@@ -227,6 +234,8 @@ class WholeBodyController:
         the contact mode's compiled function (:mod:`.qp_function`), which composes the tasks
         (:mod:`.tasks`) and constraints (:mod:`.constraints`).
         """
+        if self._native is not None:
+            return self._native_compute(q, v, ref, state_updated)
         if not state_updated:
             self._update(q, v)
         q_full = q
@@ -293,9 +302,30 @@ class WholeBodyController:
         return self._qp_functions[stance]
 
     def prepare(self) -> None:
-        """Build the QP functions of every contact mode of a walk now (not in the first ticks)."""
+        """Build the QP functions of every contact mode of a walk now (not in the first ticks),
+        and, with ``controller.tick: native``, the compiled tick (without it: the Python tick)."""
         for stance in qp_function.CONTACT_MODES:
             self._qp_function(stance)
+        if self.tick_mode == "native" and self._native is None:
+            from lgrhp_controller.native_tick import NativeTick
+
+            try:
+                self._native = NativeTick(self, self.log)
+            except qp_function.CompileError as exc:
+                self.log(f"{exc}: the controller's tick runs in Python (the same torques, slower)")
+                self.tick_mode = "python"
+
+    def _native_compute(self, q: np.ndarray, v: np.ndarray, ref: CentroidalReference, state_updated: bool) -> ControlOutput:
+        """:meth:`compute` through the compiled tick."""
+        if not state_updated:
+            self._native.update(q, v)
+        stance, x, tau, dv, com, ang_mom, sole_pos, status, relaxed = self._native.compute(ref)
+        name = _STATUS_NAMES_BY_CODE.get(status, str(status))
+        if x is None:
+            raise QpInfeasible(f"inverse-dynamics QP: {name} (also without torque limits)")
+        nv = self.nv_qp
+        forces = {foot: x[nv + 12 * i:nv + 12 * i + 12].reshape(4, 3) for i, foot in enumerate(stance)}
+        return ControlOutput(tau, dv, forces, com, ang_mom, sole_pos, name + "_WITHOUT_TORQUE_LIMITS" * relaxed)
 
     def _output(self, stance: tuple, x: np.ndarray, tau: np.ndarray, q_full: np.ndarray, com: np.ndarray,
                 ang_mom: np.ndarray, soles: dict, status: str) -> ControlOutput:

@@ -13,8 +13,9 @@ for each ``--modes`` (synchronized, realtime) and ``--methods`` (LG-RHP; the bas
 paper's prediction horizon: 1 step on CS1, 2 on CS2). Per run: cycles planned and on time,
 deadlines missed, fallbacks, steps walked, fell, CoM RMS, worst landing error, the simulator's
 real-time factor, the controller's wall time per tick (in brackets, from its log: publishing the
-command, the tick's CPU time, the rest of the wall time the tick waited for a core, and whether
-its loop ran SCHED_FIFO, ``nodes.controller.realtime_priority``, or normal); next to
+command, the tick's CPU time, the rest of the wall time the tick waited for a core, whether its
+loop ran SCHED_FIFO, ``nodes.controller.realtime_priority``, or normal, and whether its tick ran
+compiled, ``controller.tick: native``, or in Python); next to
 it the on-time rate of ``./lgrhp evaluate``'s offline rollout on the same terrain
 (``oracle_node/data/evaluation/cycles.csv``), and the machine's speed just before the run (10^7
 pure-Python additions, as ``./lgrhp bench controller``: on a shared machine it changes by the
@@ -75,6 +76,13 @@ def controller_scheduling(log: Path) -> str:
     if not log.exists():
         return ""
     found = re.findall(r"steps to walk; ([^)]*(?:\([^)]*\))?)\); waiting for the simulator", log.read_text())
+    return found[-1] if found else ""
+
+
+def controller_tick_mode(log: Path) -> str:
+    """The controller's tick, "native" (C++) or "python", from its log ("" where an older log does
+    not say)."""
+    found = re.findall(r"; (native|python) tick; ", log.read_text()) if log.exists() else []
     return found[-1] if found else ""
 
 
@@ -162,6 +170,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
             "controller_tick_ms": controller_tick_ms(work / name / "logs" / "controller.log"),
             "controller_scheduling": controller_scheduling(work / name / "logs" / "controller.log"),
+            "controller_tick": controller_tick_mode(work / name / "logs" / "controller.log"),
             "node_cpu_s": {node: cpu for node, (cpu, _) in node_cpu_times(work / name / "logs").items()},
             "machine_probe_s": machine_s,
             "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],
@@ -196,7 +205,8 @@ def table(rows: list[dict], offline: dict) -> str:
         on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
         tick, publish, cpu = (list(r.get("controller_tick_ms", ())) + [float("nan")] * 3)[:3]
         details = "; ".join([f"{value:.2f} ms" for value in (publish, cpu) if value == value]
-                            + [_short_scheduling(r.get("controller_scheduling", ""))] * bool(r.get("controller_scheduling")))
+                            + [_short_scheduling(r.get("controller_scheduling", ""))] * bool(r.get("controller_scheduling"))
+                            + [f"{r['controller_tick']} tick"] * bool(r.get("controller_tick")))
         tick_text = "-" if tick != tick else f"{tick:.2f} ms" + (f" ({details})" if details else "")
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "

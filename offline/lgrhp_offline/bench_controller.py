@@ -1,5 +1,6 @@
 """Controller tick time in one process (``./lgrhp bench controller``): the whole-body QP of one
-tick, per contact mode and QP function (compiled C, interpreted SX), split into its parts.
+tick, per contact mode: the compiled C++ tick (``controller.tick: native``, one time), and the
+Python tick per QP function (compiled C, interpreted SX), split into its parts.
 
 The states are Talos's posture with joint noise and random velocities; the references stand
 with both feet or swing one (the tick's work does not depend on where a walk is). Per case, after
@@ -33,16 +34,15 @@ def python_loop_s() -> float:
     return float(best)
 
 
-def time_case(wbc, stance: tuple, mode: str, ticks: int, warmup: int, seed: int = 0) -> dict:
+def case_inputs(wbc, stance: tuple, seed: int = 0) -> tuple:
+    """(q, v, reference) of a case: the posture with joint noise and random velocities, the feet
+    of ``stance`` standing, the other swinging 5 cm above its place."""
     import dataclasses
 
     from lgrhp_controller.reference import standing_reference
     from lgrhp_core import LEFT, RIGHT
 
     rng = np.random.default_rng(seed)
-    wbc._qp_functions.clear()
-    wbc._qps.clear()
-    wbc.qp_function_mode = mode
     q = wbc.talos.q_reference.copy()
     q[7:] += rng.normal(0, 0.02, wbc.na)
     v = rng.normal(0, 0.05, wbc.nv)
@@ -52,7 +52,37 @@ def time_case(wbc, stance: tuple, mode: str, ticks: int, warmup: int, seed: int 
     for foot in (LEFT, RIGHT):
         if foot not in stance:
             feet[foot] = dataclasses.replace(feet[foot], in_contact=False, pos_w=feet[foot].pos_w + [0.02, 0.0, 0.05])
-    ref = dataclasses.replace(ref, feet=feet)
+    return q, v, dataclasses.replace(ref, feet=feet)
+
+
+def _stance_name(stance: tuple) -> str:
+    return "both feet" if len(stance) == 2 else f"{('left', 'right')[stance[0]]} foot"
+
+
+def time_native_case(wbc, stance: tuple, ticks: int, warmup: int, seed: int = 0) -> dict:
+    """The compiled tick (``controller.tick: native``; ``wbc`` prepared with it): update_state +
+    compute as one time (its parts run in C++, not timed one by one)."""
+    q, v, ref = case_inputs(wbc, stance, seed)
+    times = []
+    for i in range(warmup + ticks):
+        t0 = time.perf_counter()
+        wbc.update_state(q, v)
+        wbc.compute(q, v, ref, state_updated=True)
+        if i >= warmup:
+            times.append(time.perf_counter() - t0)
+    ms = 1e3 * np.array(times)
+    nan = float("nan")
+    return {"stance": _stance_name(stance), "qp_function": "compiled, C++ tick", "ticks": ticks,
+            "median_ms": float(np.median(ms)), "p99_ms": float(np.percentile(ms, 99)), "pinocchio_ms": nan,
+            "assembly_ms": nan, "solve_ms": nan, "rest_ms": nan, "qp_variables": wbc.nv_qp + 12 * len(stance)}
+
+
+def time_case(wbc, stance: tuple, mode: str, ticks: int, warmup: int, seed: int = 0) -> dict:
+    """The Python tick with the QP function ``mode``, each part timed."""
+    wbc._qp_functions.clear()
+    wbc._qps.clear()
+    wbc.qp_function_mode = mode
+    q, v, ref = case_inputs(wbc, stance, seed)
     parts = {"assembly": 0.0, "solve": 0.0}
     function = wbc._qp_function(stance)  # built before the timing
     assert function.mode == mode, f"the {mode} QP function is not available (it runs {function.mode})"
@@ -84,8 +114,7 @@ def time_case(wbc, stance: tuple, mode: str, ticks: int, warmup: int, seed: int 
         wbc._qp_functions.clear()
     ms = 1e3 * np.array(rows)
     tick, kinematics, assembly, solve_ms = ms.T
-    name = "both feet" if len(stance) == 2 else f"{('left', 'right')[stance[0]]} foot"
-    return {"stance": name, "qp_function": mode, "ticks": ticks, "median_ms": float(np.median(tick)),
+    return {"stance": _stance_name(stance), "qp_function": mode, "ticks": ticks, "median_ms": float(np.median(tick)),
             "p99_ms": float(np.percentile(tick, 99)), "pinocchio_ms": float(np.median(kinematics)),
             "assembly_ms": float(np.median(assembly)), "solve_ms": float(np.median(solve_ms)),
             "rest_ms": float(np.median(tick - kinematics - assembly - solve_ms)),
@@ -114,15 +143,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=BENCHMARK_DIR)
     args = parser.parse_args(argv)
     loop_s = python_loop_s()
-    wbc = WholeBodyController()
-    rows = [time_case(wbc, stance, mode, args.ticks, args.warmup) for mode in args.modes for stance in CONTACT_MODES[:2]]
+    native = WholeBodyController()
+    native.prepare()
+    if native._native is None:
+        raise SystemExit("the compiled tick is not available (./lgrhp setup builds it)")
+    rows = [time_native_case(native, stance, args.ticks, args.warmup) for stance in CONTACT_MODES[:2]]
+    wbc = WholeBodyController()  # the Python tick
+    rows += [time_case(wbc, stance, mode, args.ticks, args.warmup) for mode in args.modes for stance in CONTACT_MODES[:2]]
     lines = ["# Controller tick in one process (update_state + compute)", "",
              f"Machine: 10^7 pure-Python additions in {loop_s:.2f} s (best of 3).", "",
              "| stance | QP function | QP variables | ticks | median | p99 | Pinocchio terms | QP assembly | solve | rest |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    part = lambda value: "-" if value != value else f"{value:.3f} ms"  # noqa: E731 - NaN: not timed apart
     lines += [f"| {r['stance']} | {r['qp_function']} | {r['qp_variables']} | {r['ticks']} | {r['median_ms']:.3f} ms | "
-              f"{r['p99_ms']:.3f} ms | {r['pinocchio_ms']:.3f} ms | {r['assembly_ms']:.3f} ms | {r['solve_ms']:.3f} ms | "
-              f"{r['rest_ms']:.3f} ms |" for r in rows]
+              f"{r['p99_ms']:.3f} ms | {part(r['pinocchio_ms'])} | {part(r['assembly_ms'])} | {part(r['solve_ms'])} | "
+              f"{part(r['rest_ms'])} |" for r in rows]
     table = "\n".join(lines)
     command = "./lgrhp bench controller " + " ".join(argv or [])
     write_table("controller", table, command, args.out, {"python_loop_s": loop_s, "rows": rows})

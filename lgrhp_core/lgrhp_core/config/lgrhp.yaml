@@ -153,6 +153,9 @@ controller:
   # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
   # (CasADi's SX virtual machine, ~10x slower; also what runs when no C compiler is found)
   qp_function: compiled
+  # the tick from the state to the torques: native (C++, lgrhp_controller/native/tick.cpp, built once
+  # by ./lgrhp setup; needs the compiled QP functions) or python (the same steps in Python, slower)
+  tick: native
   # ProxSuite's iteration caps per solve (warm-started ticks take 1-10 iterations; uncapped, a
   # fallen robot's QP once kept the solver going for minutes): a capped solve counts as unsolved
   qp_max_iterations: 1000

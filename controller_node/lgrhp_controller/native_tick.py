@@ -1,0 +1,209 @@
+"""The controller's tick in compiled code (``native/tick.cpp``), called through ctypes.
+
+In the graph, the Python between Pinocchio's terms, the compiled QP function and ProxSuite's
+solve (about 150 attribute reads, array copies and small calls per tick) took more time than
+the three themselves. ``tick.cpp`` does the same steps as
+:meth:`lgrhp_controller.tsid.WholeBodyController.compute` in C++, on Pinocchio's and ProxSuite's
+headers (the versions of the installed wheels, so the same algorithms), and calls the same
+compiled QP functions (:mod:`lgrhp_controller.qp_function`) through their C entry points.
+Python keeps the reference, the plan schedule and the messages.
+
+The library is built once with the system's C++ compiler into the cache (``$LGRHP_CACHE_DIR``
+or ``~/.cache/lgrhp``, keyed by the source, the flags and the library versions; ``./lgrhp setup``
+builds it, ~1-2 min). Without a compiler, or with ``controller.tick: python``, the controller
+runs the Python path (:mod:`lgrhp_controller.tsid`), which gives the same torques.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from lgrhp_controller.qp_function import CompileError, cache_dir
+from lgrhp_controller.qp_terms import contact_rows
+from lgrhp_core import LEFT, RIGHT
+
+SOURCE = Path(__file__).resolve().parent / "native" / "tick.cpp"
+#: numbers per foot in the reference array (tick.cpp's kFootRef)
+FOOT_REF = 37
+#: pinocchio's boost variant of joint models has more than boost's default 20 types
+DEFINES = ("-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+           "-DBOOST_FUSION_INVOKE_MAX_ARITY=12", "-DBOOST_FUSION_INVOKE_FUNCTION_OBJECT_MAX_ARITY=12")
+
+
+def _prefixes() -> tuple[Path, Path]:
+    """(the cmeel prefix of the pinocchio, proxsuite and boost wheels, CasADi's Eigen headers)."""
+    import casadi
+    import pinocchio
+
+    prefix = Path(pinocchio.__file__).resolve()
+    while prefix.name != "cmeel.prefix":
+        if prefix == prefix.parent:
+            raise CompileError(f"pinocchio at {pinocchio.__file__} is not a cmeel wheel: no headers to build against")
+        prefix = prefix.parent
+    return prefix, Path(casadi.__file__).resolve().parent / "include" / "eigen3"
+
+
+def build_command(output: Path) -> list[str]:
+    prefix, eigen = _prefixes()
+    lib = prefix / "lib"
+    return [os.environ.get("CXX", "c++"), "-O2", "-std=c++17", "-fPIC", "-shared", *DEFINES,
+            f"-I{prefix / 'include'}", f"-I{eigen}", str(SOURCE), "-o", str(output),
+            f"-L{lib}", "-lboost_serialization", f"-Wl,-rpath,{lib}"]
+
+
+def library_path() -> Path:
+    """The cached library for this source, these flags and the installed library versions."""
+    import pinocchio
+    import proxsuite
+
+    key = "\n".join([SOURCE.read_text(), " ".join(build_command(Path("out"))), pinocchio.__version__,
+                     proxsuite.__version__])
+    return cache_dir() / f"lgrhp_tick_{hashlib.sha256(key.encode()).hexdigest()[:16]}.so"
+
+
+def build_library(log=None) -> Path:
+    """The library, compiled into the cache unless it is there (written whole or not at all)."""
+    library = library_path()
+    if library.exists():
+        return library
+    library.parent.mkdir(parents=True, exist_ok=True)
+    part = library.with_suffix(f".{os.getpid()}.part")
+    if log:
+        log(f"compiling the controller's tick (once, ~1-2 min) into {library}")
+    try:
+        subprocess.run(build_command(part), check=True, capture_output=True, text=True)
+    except FileNotFoundError as exc:
+        raise CompileError(f"no C++ compiler {os.environ.get('CXX', 'c++')!r} (set CXX)") from exc
+    except subprocess.CalledProcessError as exc:
+        part.unlink(missing_ok=True)
+        raise CompileError(f"the C++ compiler failed on {SOURCE.name}: {exc.stderr.strip()[-800:]}") from exc
+    os.replace(part, library)
+    return library
+
+
+_P = ctypes.c_void_p
+_D = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+_I = np.ctypeslib.ndpointer(np.int32, flags="C_CONTIGUOUS")
+
+
+def _load(path: Path):
+    lib = ctypes.CDLL(str(path))
+    lib.lgrhp_tick_new.restype = _P
+    lib.lgrhp_tick_new.argtypes = [ctypes.c_char_p, ctypes.c_char_p, _I, _I, _I, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                                   _D, _D, _D, ctypes.c_int, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_int]
+    lib.lgrhp_tick_free.argtypes = [_P]
+    lib.lgrhp_tick_set_function.argtypes = [_P, ctypes.c_int, _P] + [ctypes.c_int] * 5 + [_I, ctypes.c_int, _I] \
+        + [ctypes.c_int] * 3
+    # the per-tick calls take raw pointers to the tick's own buffers (ndpointer's checks of ten
+    # arrays cost more than the call)
+    lib.lgrhp_tick_update.argtypes = [_P] * 5
+    lib.lgrhp_tick_compute.restype = ctypes.c_int
+    lib.lgrhp_tick_compute.argtypes = [_P, ctypes.c_int] + [_P] * 10
+    return lib
+
+
+def stance_code(stance: tuple) -> int:
+    """Bit i set: foot i in contact (tick.cpp's contact modes)."""
+    return sum(1 << foot for foot in stance)
+
+
+class NativeTick:
+    """The compiled tick of the controller ``wbc`` (a WholeBodyController whose QP functions are
+    compiled): :meth:`update` and :meth:`compute` as the controller's ``update_state`` and
+    ``compute``. Raises :class:`CompileError` when the library cannot be built or loaded."""
+
+    def __init__(self, wbc, log=None) -> None:
+        from lgrhp_controller.qp_function import CONTACT_MODES, OUTPUTS, params_vector
+
+        try:
+            self._lib = _load(build_library(log))
+        except OSError as exc:
+            raise CompileError(f"the controller's tick library does not load: {exc}") from exc
+        self.wbc = wbc
+        pd = wbc.cfg
+        i32 = lambda a: np.ascontiguousarray(a, np.int32)  # noqa: E731
+        self._keep = [i32(wbc.q_map), i32(wbc.v_map), i32(np.flatnonzero(wbc.active)),
+                      np.ascontiguousarray(wbc.joint_posture_qp), np.ascontiguousarray(wbc.tau_max),
+                      np.ascontiguousarray(params_vector(wbc))]
+        self._handle = self._lib.lgrhp_tick_new(
+            wbc.qp_model.saveToString().encode(), wbc.model.saveToString().encode(), *self._keep[:3], int(wbc.base_id),
+            int(wbc.sole_ids[LEFT]), int(wbc.sole_ids[RIGHT]), *self._keep[3:], len(self._keep[5]), 1e-6,
+            int(pd["qp_max_iterations"]), int(pd["qp_max_inner_iterations"]), contact_rows(1).stop)
+        if not self._handle:
+            raise CompileError("the controller's tick could not read the Pinocchio models")
+        self._libraries = []
+        for stance in CONTACT_MODES:
+            function = wbc._qp_function(stance)
+            if function.mode != "compiled" or function.library is None:
+                raise CompileError("the compiled tick needs the compiled QP functions")
+            entry_lib = ctypes.CDLL(str(function.library))
+            self._libraries.append(entry_lib)
+            f = function.function
+            entry = ctypes.cast(getattr(entry_lib, f.name()), _P)
+            input_sizes = i32([f.nnz_in(i) for i in range(f.n_in())])
+            output_sizes = i32([f.nnz_out(i) for i in range(f.n_out())])
+            n, n_eq, n_in = (f.size1_out(OUTPUTS.index(o)) for o in ("h", "eq_a", "c_in"))
+            self._lib.lgrhp_tick_set_function(self._handle, stance_code(stance), entry, f.sz_arg(), f.sz_res(), f.sz_iw(),
+                                              f.sz_w(), f.n_in(), input_sizes, f.n_out(), output_sizes, n, n_eq, n_in)
+        na, nv = wbc.na, wbc.nv
+        self._q, self._v = np.zeros(wbc.model.nq), np.zeros(nv)
+        self._soles = np.zeros(24)
+        self._com = np.zeros(3)
+        self._ref = np.zeros(15 + 2 * FOOT_REF)
+        self._tau, self._dv, self._x = np.zeros(na), np.zeros(nv), np.zeros(wbc.nv_qp + 24)
+        self._com_out, self._ang_mom, self._sole_pos = np.zeros(3), np.zeros(3), np.zeros(6)
+        self._status, self._relaxed = ctypes.c_int(0), ctypes.c_int(0)
+        address = lambda a: a.ctypes.data  # noqa: E731
+        self._update_args = (self._handle, address(self._q), address(self._v), address(self._soles), address(self._com))
+        self._compute_args = (address(self._ref), address(self._q), address(self._tau), address(self._dv), address(self._x),
+                              address(self._com_out), address(self._ang_mom), address(self._sole_pos),
+                              ctypes.addressof(self._status), ctypes.addressof(self._relaxed))
+
+    def __del__(self) -> None:
+        handle, lib = getattr(self, "_handle", None), getattr(self, "_lib", None)
+        if handle and lib is not None:
+            lib.lgrhp_tick_free(handle)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> tuple[dict, np.ndarray]:
+        """Kinematics and dynamics at the full (q (nq,), v (nv,)); ({foot: (pos, rot)}, CoM (3,))."""
+        soles = self._soles
+        self._q[:], self._v[:] = q, v  # the state compute() works on, too
+        self._lib.lgrhp_tick_update(*self._update_args)
+        poses = {foot: (soles[12 * foot:12 * foot + 3].copy(), soles[12 * foot + 3:12 * foot + 12].reshape(3, 3).T.copy())
+                 for foot in (LEFT, RIGHT)}
+        return poses, self._com.copy()
+
+    def compute(self, ref) -> tuple:
+        """(stance, x, tau_full (na,), dv_full (nv,), com, ang_mom, {foot: sole position}, status,
+        relaxed) for the state of the last :meth:`update` tracking ``ref``; x None when no QP
+        solved."""
+        r = self._ref
+        r[0:3], r[3:6], r[6:9], r[9:12], r[12:15] = (ref.com_pos_w, ref.com_vel_w, ref.com_acc_w, ref.ang_mom_w,
+                                                     ref.ang_mom_rate_w)
+        stance = []
+        for foot in (LEFT, RIGHT):
+            f = ref.feet[foot]
+            at = 15 + FOOT_REF * foot
+            r[at:at + 3] = f.pos_w
+            r[at + 3:at + 12] = np.asarray(f.rot_w).reshape(9, order="F")
+            if f.in_contact:
+                stance.append(foot)
+                r[at + 24] = f.max_normal_force_n
+                r[at + 25:at + 37] = np.asarray(f.corner_forces_w).reshape(12)
+            else:
+                r[at + 12:at + 18] = f.vel_w
+                r[at + 18:at + 24] = f.acc_w
+        stance = tuple(stance)
+        code = self._lib.lgrhp_tick_compute(self._handle, stance_code(stance), *self._compute_args)
+        if code == -2:
+            raise ValueError(f"no QP function for the stance {stance}")
+        n = self.wbc.nv_qp + 12 * len(stance)
+        x = self._x[:n].copy() if code == 0 else None
+        sole_pos = {LEFT: self._sole_pos[:3].copy(), RIGHT: self._sole_pos[3:].copy()}
+        return (stance, x, self._tau.copy(), self._dv.copy(), self._com_out.copy(), self._ang_mom.copy(), sole_pos,
+                self._status.value, bool(self._relaxed.value))
