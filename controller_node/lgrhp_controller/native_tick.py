@@ -61,8 +61,9 @@ def library_path() -> Path:
     import pinocchio
     import proxsuite
 
-    key = "\n".join([SOURCE.read_text(), " ".join(build_command(Path("out"))), pinocchio.__version__,
-                     proxsuite.__version__])
+    # the source's text, not its path: an installed copy (a colcon workspace) finds the same library
+    flags = [arg for arg in build_command(Path("out")) if arg not in (str(SOURCE), "out")]
+    key = "\n".join([SOURCE.read_text(), " ".join(flags), pinocchio.__version__, proxsuite.__version__])
     return cache_dir() / f"lgrhp_tick_{hashlib.sha256(key.encode()).hexdigest()[:16]}.so"
 
 

@@ -206,7 +206,7 @@ def table(rows: list[dict], offline: dict) -> str:
         tick, publish, cpu = (list(r.get("controller_tick_ms", ())) + [float("nan")] * 3)[:3]
         details = "; ".join([f"{value:.2f} ms" for value in (publish, cpu) if value == value]
                             + [_short_scheduling(r.get("controller_scheduling", ""))] * bool(r.get("controller_scheduling"))
-                            + [f"{r['controller_tick']} tick"] * bool(r.get("controller_tick")))
+                            + [f"{r.get('controller_tick')} tick"] * bool(r.get("controller_tick")))
         tick_text = "-" if tick != tick else f"{tick:.2f} ms" + (f" ({details})" if details else "")
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
