@@ -28,6 +28,8 @@ from lgrhp_controller.qp_terms import contact_rows
 from lgrhp_core import LEFT, RIGHT
 
 SOURCE = Path(__file__).resolve().parent / "native" / "tick.cpp"
+#: lgrhp_tick_compute's code (and then the status) when Pinocchio or ProxSuite raised
+LIBRARY_ERROR = -3
 #: numbers per foot in the reference array (tick.cpp's kFootRef)
 FOOT_REF = 37
 #: pinocchio's boost variant of joint models has more than boost's default 20 types
@@ -108,6 +110,10 @@ def _load(path: Path):
     return lib
 
 
+#: the stance (feet in contact) of (left in contact, right in contact)
+_STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (RIGHT,), (False, False): ()}
+
+
 def stance_code(stance: tuple) -> int:
     """Bit i set: foot i in contact (tick.cpp's contact modes)."""
     return sum(1 << foot for foot in stance)
@@ -182,29 +188,22 @@ class NativeTick:
     def compute(self, ref) -> tuple:
         """(stance, x, tau_full (na,), dv_full (nv,), com, ang_mom, {foot: sole position}, status,
         relaxed) for the state of the last :meth:`update` tracking ``ref``; x None when no QP
-        solved."""
-        r = self._ref
-        r[0:3], r[3:6], r[6:9], r[9:12], r[12:15] = (ref.com_pos_w, ref.com_vel_w, ref.com_acc_w, ref.ang_mom_w,
-                                                     ref.ang_mom_rate_w)
-        stance = []
-        for foot in (LEFT, RIGHT):
-            f = ref.feet[foot]
-            at = 15 + FOOT_REF * foot
-            r[at:at + 3] = f.pos_w
-            r[at + 3:at + 12] = np.asarray(f.rot_w).reshape(9, order="F")
-            if f.in_contact:
-                stance.append(foot)
-                r[at + 24] = f.max_normal_force_n
-                r[at + 25:at + 37] = np.asarray(f.corner_forces_w).reshape(12)
-            else:
-                r[at + 12:at + 18] = f.vel_w
-                r[at + 18:at + 24] = f.acc_w
-        stance = tuple(stance)
+        solved (status ``LIBRARY_ERROR`` when the libraries raised)."""
+        left, right = ref.feet[LEFT], ref.feet[RIGHT]
+        # one concatenation into the reference buffer (tick.cpp reads a foot's fields by contact:
+        # a stance foot's velocity, a swing foot's forces are unused)
+        np.concatenate((ref.com_pos_w, ref.com_vel_w, ref.com_acc_w, ref.ang_mom_w, ref.ang_mom_rate_w,
+                        *(piece for f in (left, right) for piece in (
+                            f.pos_w, f.rot_w.T.ravel(), f.vel_w, f.acc_w, (f.max_normal_force_n,), f.corner_forces_w.ravel()))),
+                       out=self._ref)
+        stance = _STANCES[left.in_contact, right.in_contact]
         code = self._lib.lgrhp_tick_compute(self._handle, stance_code(stance), *self._compute_args)
         if code == -2:
             raise ValueError(f"no QP function for the stance {stance}")
         n = self.wbc.nv_qp + 12 * len(stance)
         x = self._x[:n].copy() if code == 0 else None
+        if code == LIBRARY_ERROR:
+            self._status.value = LIBRARY_ERROR
         sole_pos = {LEFT: self._sole_pos[:3].copy(), RIGHT: self._sole_pos[3:].copy()}
         return (stance, x, self._tau.copy(), self._dv.copy(), self._com_out.copy(), self._ang_mom.copy(), sole_pos,
                 self._status.value, bool(self._relaxed.value))

@@ -307,8 +307,9 @@ class WholeBodyController:
         for stance in qp_function.CONTACT_MODES:
             self._qp_function(stance)
         if self.tick_mode == "native" and self._native is None:
-            from lgrhp_controller.native_tick import NativeTick
+            from lgrhp_controller.native_tick import LIBRARY_ERROR, NativeTick
 
+            self._native_library_error = LIBRARY_ERROR
             try:
                 self._native = NativeTick(self, self.log)
             except qp_function.CompileError as exc:
@@ -321,6 +322,8 @@ class WholeBodyController:
             self._native.update(q, v)
         stance, x, tau, dv, com, ang_mom, sole_pos, status, relaxed = self._native.compute(ref)
         name = _STATUS_NAMES_BY_CODE.get(status, str(status))
+        if x is None and status == self._native_library_error:
+            raise QpInfeasible("inverse-dynamics QP: the compiled tick's libraries raised an error at this state")
         if x is None:
             raise QpInfeasible(f"inverse-dynamics QP: {name} (also without torque limits)")
         nv = self.nv_qp

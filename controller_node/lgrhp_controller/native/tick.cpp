@@ -139,7 +139,7 @@ void* lgrhp_tick_new(const char* qp_model_text, const char* full_model_text, con
   try {
     t->qp_model.loadFromString(qp_model_text);
     t->full_model.loadFromString(full_model_text);
-  } catch (const std::exception& exc) {
+  } catch (const std::exception&) {
     delete t;
     return nullptr;
   }
@@ -218,9 +218,9 @@ void lgrhp_tick_update(void* handle, const double* q_full, const double* v_full,
 // (a swing foot's force entries unused). Writes tau_full (na,), dv_full (nv,), x (the QP's
 // solution, up to nv_qp + 24), com (3,), ang_mom (3,), sole positions (2, 3), the ProxSuite status
 // and whether the torque limits were dropped. Returns 0, or -1 when no QP solved.
-int lgrhp_tick_compute(void* handle, int stance_code, const double* ref, const double* q_full, double* tau_full,
-                       double* dv_full, double* x_out, double* com_out, double* ang_mom_out, double* sole_pos_out,
-                       int* status_out, int* relaxed_out) {
+static int compute_impl(void* handle, int stance_code, const double* ref, const double* q_full, double* tau_full,
+                        double* dv_full, double* x_out, double* com_out, double* ang_mom_out, double* sole_pos_out,
+                        int* status_out, int* relaxed_out) {
   auto& t = *static_cast<Tick*>(handle);
   const auto& m = t.qp_model;
   auto& d = *t.data;
@@ -303,6 +303,19 @@ int lgrhp_tick_compute(void* handle, int stance_code, const double* ref, const d
   for (int foot = 0; foot < 2; ++foot)
     (Eigen::Map<Eigen::Vector3d>(sole_pos_out + 3 * foot)) = d.oMf[t.sole_id[foot]].translation();
   return 0;
+}
+
+// lgrhp_tick_compute's work; returns -3 if the libraries threw (the node then repeats its
+// last torques, as for an unsolved QP, instead of aborting at the C boundary)
+int lgrhp_tick_compute(void* handle, int stance_code, const double* ref, const double* q_full, double* tau_full,
+                       double* dv_full, double* x_out, double* com_out, double* ang_mom_out, double* sole_pos_out,
+                       int* status_out, int* relaxed_out) {
+  try {
+    return compute_impl(handle, stance_code, ref, q_full, tau_full, dv_full, x_out, com_out, ang_mom_out, sole_pos_out,
+                        status_out, relaxed_out);
+  } catch (const std::exception&) {
+    return -3;
+  }
 }
 
 }  // extern "C"
