@@ -18,12 +18,11 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
 
-from lgrhp_controller.qp_function import CompileError, cache_dir
+from lgrhp_controller.qp_function import CompileError, cache_dir, compile_into
 from lgrhp_controller.qp_terms import contact_rows
 from lgrhp_core import LEFT, RIGHT
 
@@ -74,18 +73,9 @@ def build_library(log=None) -> Path:
     library = library_path()
     if library.exists():
         return library
-    library.parent.mkdir(parents=True, exist_ok=True)
-    part = library.with_suffix(f".{os.getpid()}.part")
     if log:
-        log(f"compiling the controller's tick (once, ~1-2 min) into {library}")
-    try:
-        subprocess.run(build_command(part), check=True, capture_output=True, text=True)
-    except FileNotFoundError as exc:
-        raise CompileError(f"no C++ compiler {os.environ.get('CXX', 'c++')!r} (set CXX)") from exc
-    except subprocess.CalledProcessError as exc:
-        part.unlink(missing_ok=True)
-        raise CompileError(f"the C++ compiler failed on {SOURCE.name}: {exc.stderr.strip()[-800:]}") from exc
-    os.replace(part, library)
+        log(f"compiling the controller's tick (once, ~1-3 min) into {library}")
+    compile_into(library, build_command, "C++", "CXX", SOURCE.name)
     return library
 
 

@@ -169,20 +169,28 @@ def generate(function: ca.Function, directory: Path) -> tuple[Path, Path]:
     return source, cache_dir() / f"{function.name()}_{digest}.so"
 
 
-def compile_library(source: Path, library: Path) -> None:
-    """Build ``source`` into the shared library ``library`` (written whole or not at all)."""
-    compiler = os.environ.get("CC", "cc")
+def compile_into(library: Path, command, language: str, variable: str, source_name: str) -> None:
+    """Run the compiler ``command(output)`` (a list) and move its output to ``library``, written
+    whole or not at all (concurrent builds: the last rename wins); ``language`` ("C", "C++") and
+    the environment ``variable`` that names the compiler are for the error message."""
     library.parent.mkdir(parents=True, exist_ok=True)
-    part = library.with_suffix(f".{os.getpid()}.part")  # concurrent builds: the last rename wins
+    part = library.with_suffix(f".{os.getpid()}.part")
+    args = command(part)
     try:
-        subprocess.run([compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(part)], check=True,
-                       capture_output=True, text=True)
+        subprocess.run(args, check=True, capture_output=True, text=True)
     except FileNotFoundError as exc:
-        raise CompileError(f"no C compiler {compiler!r} (set CC)") from exc
+        raise CompileError(f"no {language} compiler {args[0]!r} (set {variable})") from exc
     except subprocess.CalledProcessError as exc:
         part.unlink(missing_ok=True)
-        raise CompileError(f"{compiler} failed on {source.name}: {exc.stderr.strip()[-500:]}") from exc
+        raise CompileError(f"{args[0]} failed on {source_name}: {exc.stderr.strip()[-800:]}") from exc
     os.replace(part, library)
+
+
+def compile_library(source: Path, library: Path) -> None:
+    """Build the C ``source`` into the shared library ``library``."""
+    compiler = os.environ.get("CC", "cc")
+    compile_into(library, lambda out: [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(out)], "C", "CC",
+                 source.name)
 
 
 def compiled(function: ca.Function, log=None) -> tuple[ca.Function, Path]:
