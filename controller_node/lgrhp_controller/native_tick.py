@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lgrhp_controller.qp_function import CompileError, cache_dir, compile_into
+from lgrhp_controller.qp_function import STANCES, CompileError, cache_dir, compile_into
 from lgrhp_controller.qp_terms import contact_rows
 from lgrhp_core import LEFT, RIGHT
 
@@ -98,10 +98,6 @@ def _load(path: Path):
     lib.lgrhp_tick_compute.restype = ctypes.c_int
     lib.lgrhp_tick_compute.argtypes = [_P, ctypes.c_int] + [_P] * 10
     return lib
-
-
-#: the stance (feet in contact) of (left in contact, right in contact)
-_STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (RIGHT,), (False, False): ()}
 
 
 def stance_code(stance: tuple) -> int:
@@ -186,7 +182,7 @@ class NativeTick:
                         *(piece for f in (left, right) for piece in (
                             f.pos_w, f.rot_w.T.ravel(), f.vel_w, f.acc_w, (f.max_normal_force_n,), f.corner_forces_w.ravel()))),
                        out=self._ref)
-        stance = _STANCES[left.in_contact, right.in_contact]
+        stance = STANCES[left.in_contact, right.in_contact]
         code = self._lib.lgrhp_tick_compute(self._handle, stance_code(stance), *self._compute_args)
         if code == -2:
             raise ValueError(f"no QP function for the stance {stance}")

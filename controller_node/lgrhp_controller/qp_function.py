@@ -37,6 +37,8 @@ from lgrhp_core import LEFT, RIGHT
 OUTPUTS = ("h", "g", "eq_a", "eq_b", "c_in", "l_in", "u_in")
 #: the contact modes of a walk: both feet, the left, the right
 CONTACT_MODES = ((LEFT, RIGHT), (LEFT,), (RIGHT,))
+#: the stance (feet in contact) of (left in contact, right in contact)
+STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (RIGHT,), (False, False): ()}
 #: the config's numbers the function takes as its ``params`` input, in this order
 GAINS = ("com_kp", "angular_momentum_kp", "swing_foot_kp", "base_orientation_kp", "posture_kp", "contact_kp")
 WEIGHTS = ("momentum_linear", "momentum_angular", "swing_foot", "base_orientation", "posture_legs",

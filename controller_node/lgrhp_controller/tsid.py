@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lgrhp_controller import qp_function
+from lgrhp_controller import native_tick, qp_function
 from lgrhp_controller.qp_terms import contact_rows, torque_rows
 from lgrhp_controller.reference import CentroidalReference
 from lgrhp_core import LEFT, RIGHT
@@ -57,9 +57,6 @@ def _status_names() -> dict:
 
 _STATUS_NAMES = _status_names()
 _STATUS_NAMES_BY_CODE = {int(value.value): name for value, name in _STATUS_NAMES.items()}  # the compiled tick's codes
-
-#: the stance (feet in contact) of (left in contact, right in contact)
-_STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (RIGHT,), (False, False): ()}
 
 
 class QpInfeasible(RuntimeError):
@@ -241,7 +238,7 @@ class WholeBodyController:
         q_full = q
         q, v = self._qr, self._vr  # the QP model's
         d, pin = self.data, self._pin
-        stance = _STANCES[ref.feet[LEFT].in_contact, ref.feet[RIGHT].in_contact]
+        stance = qp_function.STANCES[ref.feet[LEFT].in_contact, ref.feet[RIGHT].in_contact]
         function = self._qp_function(stance)
         inputs = function.inputs
         inputs["mass_matrix_upper"][...] = d.M
@@ -307,11 +304,8 @@ class WholeBodyController:
         for stance in qp_function.CONTACT_MODES:
             self._qp_function(stance)
         if self.tick_mode == "native" and self._native is None:
-            from lgrhp_controller.native_tick import LIBRARY_ERROR, NativeTick
-
-            self._native_library_error = LIBRARY_ERROR
             try:
-                self._native = NativeTick(self, self.log)
+                self._native = native_tick.NativeTick(self, self.log)
             except qp_function.CompileError as exc:
                 self.log(f"{exc}: the controller's tick runs in Python (the same torques, slower)")
                 self.tick_mode = "python"
@@ -322,7 +316,7 @@ class WholeBodyController:
             self._native.update(q, v)
         stance, x, tau, dv, com, ang_mom, sole_pos, status, relaxed = self._native.compute(ref)
         name = _STATUS_NAMES_BY_CODE.get(status, str(status))
-        if x is None and status == self._native_library_error:
+        if x is None and status == native_tick.LIBRARY_ERROR:
             raise QpInfeasible("inverse-dynamics QP: the compiled tick's libraries raised an error at this state")
         if x is None:
             raise QpInfeasible(f"inverse-dynamics QP: {name} (also without torque limits)")
