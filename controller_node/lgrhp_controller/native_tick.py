@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lgrhp_controller.qp_function import STANCES, CompileError, cache_dir, compile_into
+from lgrhp_controller.qp_function import CONTACT_MODES, OUTPUTS, STANCES, CompileError, cache_dir, compile_into, params_vector
 from lgrhp_controller.qp_terms import contact_rows
 from lgrhp_core import LEFT, RIGHT
 
@@ -111,22 +111,20 @@ class NativeTick:
     ``compute``. Raises :class:`CompileError` when the library cannot be built or loaded."""
 
     def __init__(self, wbc, log=None) -> None:
-        from lgrhp_controller.qp_function import CONTACT_MODES, OUTPUTS, params_vector
-
         try:
             self._lib = _load(build_library(log))
         except OSError as exc:
             raise CompileError(f"the controller's tick library does not load: {exc}") from exc
         self.wbc = wbc
-        pd = wbc.cfg
+        cfg = wbc.cfg
         i32 = lambda a: np.ascontiguousarray(a, np.int32)  # noqa: E731
         self._keep = [i32(wbc.q_map), i32(wbc.v_map), i32(np.flatnonzero(wbc.active)),
                       np.ascontiguousarray(wbc.joint_posture_qp), np.ascontiguousarray(wbc.tau_max),
                       np.ascontiguousarray(params_vector(wbc))]
         self._handle = self._lib.lgrhp_tick_new(
             wbc.qp_model.saveToString().encode(), wbc.model.saveToString().encode(), *self._keep[:3], int(wbc.base_id),
-            int(wbc.sole_ids[LEFT]), int(wbc.sole_ids[RIGHT]), *self._keep[3:], len(self._keep[5]), 1e-6,
-            int(pd["qp_max_iterations"]), int(pd["qp_max_inner_iterations"]), contact_rows(1).stop)
+            int(wbc.sole_ids[LEFT]), int(wbc.sole_ids[RIGHT]), *self._keep[3:], len(self._keep[5]), wbc.qp_eps_abs,
+            int(cfg["qp_max_iterations"]), int(cfg["qp_max_inner_iterations"]), contact_rows(1).stop)
         if not self._handle:
             raise CompileError("the controller's tick could not read the Pinocchio models")
         self._libraries = []

@@ -132,6 +132,7 @@ class WholeBodyController:
         if self.tick_mode not in ("native", "python"):
             raise ValueError(f"controller.tick: {self.tick_mode!r} is neither 'native' nor 'python'")
         self._native = None  # the compiled tick (lgrhp_controller.native_tick), made by prepare()
+        self.qp_eps_abs = 1e-6  # ProxSuite's absolute tolerance, in both ticks
 
     # -- kinematics -----------------------------------------------------------------------
     def sole_poses(self, q: np.ndarray) -> dict:
@@ -172,7 +173,7 @@ class WholeBodyController:
         import proxsuite
 
         qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
-        qp.settings.eps_abs = 1e-6
+        qp.settings.eps_abs = self.qp_eps_abs
         qp.settings.max_iter = int(self.cfg["qp_max_iterations"])
         qp.settings.max_iter_in = int(self.cfg["qp_max_inner_iterations"])
         qp.settings.verbose = False
