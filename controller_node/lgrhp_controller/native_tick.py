@@ -52,7 +52,7 @@ def _prefixes() -> tuple[Path, Path]:
 def build_command(output: Path) -> list[str]:
     prefix, eigen = _prefixes()
     lib = prefix / "lib"
-    return [os.environ.get("CXX", "c++"), "-O2", "-std=c++17", "-fPIC", "-shared", *DEFINES,
+    return [os.environ.get("CXX", "c++"), "-O3", "-std=c++17", "-fPIC", "-shared", *DEFINES,
             f"-I{prefix / 'include'}", f"-I{eigen}", str(SOURCE), "-o", str(output),
             f"-L{lib}", "-lboost_serialization", f"-Wl,-rpath,{lib}"]
 
