@@ -183,9 +183,9 @@ class PlanReference:
         # per knot interval k: the cubic Hermite piece of the CoM in powers of s = (tau - t_k) / dt_k,
         # com = [1, s, s^2, s^3] @ coefficients[k] (4, 3); and the angular momentum's slope
         self._knot_times = [float(t) for t in plan.knot_times_s]
-        self._dts = np.diff(plan.knot_times_s)
+        dts = np.diff(plan.knot_times_s)[:, None]
         c0, c1 = plan.com_pos_w[:-1], plan.com_pos_w[1:]
-        dv0, dv1 = self._dts[:, None] * plan.com_vel_w[:-1], self._dts[:, None] * plan.com_vel_w[1:]
+        dv0, dv1 = dts * plan.com_vel_w[:-1], dts * plan.com_vel_w[1:]
         self._com_coefficients = np.stack((c0, dv0, 3 * (c1 - c0) - 2 * dv0 - dv1, 2 * (c0 - c1) + dv0 + dv1), axis=1)
         self._ang_mom_step = np.diff(plan.ang_mom_w, axis=0)
 

@@ -70,20 +70,14 @@ def controller_tick_ms(log: Path) -> tuple[float, float, float]:
     return tuple(float(value) if value else float("nan") for value in found[-1])
 
 
-def controller_scheduling(log: Path) -> str:
-    """How the controller's loop was scheduled, from its log ("SCHED_FIFO priority 50", "normal
-    scheduling (...)"; "" where an older log does not say)."""
-    if not log.exists():
-        return ""
-    found = re.findall(r"steps to walk; ([^)]*(?:\([^)]*\))?)\); waiting for the simulator", log.read_text())
-    return found[-1] if found else ""
-
-
-def controller_tick_mode(log: Path) -> str:
-    """The controller's tick, "native" (C++) or "python", from its log ("" where an older log does
-    not say)."""
-    found = re.findall(r"; (native|python) tick; ", log.read_text()) if log.exists() else []
-    return found[-1] if found else ""
+def controller_setup(log: Path) -> tuple[str, str]:
+    """(how the controller's loop was scheduled: "SCHED_FIFO priority 50", "normal scheduling
+    (...)"; its tick: "native" (C++) or "python") from its log's ready line ("" where an older log
+    does not say)."""
+    text = log.read_text() if log.exists() else ""
+    scheduling = re.findall(r"steps to walk; ([^)]*(?:\([^)]*\))?)\); waiting for the simulator", text)
+    tick = re.findall(r"; (native|python) tick; ", text)
+    return (scheduling[-1] if scheduling else ""), (tick[-1] if tick else "")
 
 
 def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
@@ -169,8 +163,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "exit": proc.returncode, "verdict": verdict, "sim_s": summary.get("sim_time_s", 0.0),
             "real_time_factor": sim_rtf(work / name / "logs" / "sim.log"),
             "controller_tick_ms": controller_tick_ms(work / name / "logs" / "controller.log"),
-            "controller_scheduling": controller_scheduling(work / name / "logs" / "controller.log"),
-            "controller_tick": controller_tick_mode(work / name / "logs" / "controller.log"),
+            **dict(zip(("controller_scheduling", "controller_tick"), controller_setup(work / name / "logs" / "controller.log"))),
             "node_cpu_s": {node: cpu for node, (cpu, _) in node_cpu_times(work / name / "logs").items()},
             "machine_probe_s": machine_s,
             "cycles": loop["planned"], "on_time": loop["on_time"], "deadlines_missed": loop["timeouts"],

@@ -20,7 +20,6 @@
 #include <cmath>
 #include <map>
 #include <memory>
-#include <string>
 #include <vector>
 
 namespace {
@@ -64,7 +63,7 @@ struct Tick {
   int contact_rows_per_foot = 0;
   std::map<int, QpFunction> functions;  // stance code -> function
   std::map<int, Solver> solvers;        // stance code (+ 4 relaxed) -> solver
-  std::string error;
+  VectorXd zero_acceleration;           // (nv_qp,): the drifts' forward kinematics, not built per tick
 };
 
 // the function's input buffers, in lgrhp_controller.qp_function.input_shapes' order
@@ -160,6 +159,7 @@ void* lgrhp_tick_new(const char* qp_model_text, const char* full_model_text, con
   t->contact_rows_per_foot = contact_rows_per_foot;
   t->q = VectorXd::Zero(t->qp_model.nq);
   t->v = VectorXd::Zero(t->qp_model.nv);
+  t->zero_acceleration = VectorXd::Zero(t->qp_model.nv);
   return t;
 }
 
@@ -203,7 +203,7 @@ void lgrhp_tick_update(void* handle, const double* q_full, const double* v_full,
   pinocchio::computeAllTerms(m, d, t.q, t.v);  // M, nle, joint Jacobians, CoM, Jcom, Ag
   pinocchio::updateFramePlacements(m, d);
   pinocchio::dccrba(m, d, t.q, t.v);  // Ag and its time derivative
-  pinocchio::forwardKinematics(m, d, t.q, t.v, VectorXd::Zero(m.nv));  // accelerations with dv = 0: drifts
+  pinocchio::forwardKinematics(m, d, t.q, t.v, t.zero_acceleration);  // accelerations with dv = 0: drifts
   for (int foot = 0; foot < 2; ++foot) {
     const auto& placement = d.oMf[t.sole_id[foot]];
     (Eigen::Map<Eigen::Vector3d>(soles_out + 12 * foot)) = placement.translation();
