@@ -193,3 +193,44 @@ def test_episodes_counted_by_the_large_slopes_downhill_direction():
     assert sum(c["episodes"] for c in cells.values()) == 3
     assert sum(c["success"] for c in cells.values()) == 1 and sum(c["walked"] for c in cells.values()) == 2
     assert "runs downhill" in format_tables({}, rows) and "runs downhill" not in format_tables({}, rows[3:4])
+
+
+def test_tiny_frontier_run(tmp_path, monkeypatch):
+    """./lgrhp frontier on one CS2-any window, two settings: each an evaluation of its own with its
+    planner.lookahead patched in, the table, the compute's split and the plot written, and a
+    second run resumes."""
+    import shutil
+
+    from lgrhp_offline.frontier import CYCLE_KINDS, SETTINGS, folder_name, main, patched_env
+    from lgrhp_offline.paths import EVALUATION_DIR
+
+    base, out = tmp_path / "base", tmp_path / "frontier"
+    (base / "ground_truth").mkdir(parents=True)
+    for start in (EVALUATION_DIR / "ground_truth").glob("CS2-any_00004_cycle*.json"):
+        shutil.copy2(start, base / "ground_truth")  # the window start: no ground truth solved here
+    settings = ["no check (plain LG-RHP)", "no fallback"]
+    argv = ["--base", str(base), "--checkpoints", "oracle_node/data/checkpoints", "--out", str(out),
+            "--cs2-any", "5", "--max-cycles", "2", "--settings", *settings]
+    assert main(argv) == 0
+    points = json.loads((out / "frontier.json").read_text())["points"]
+    assert [p["setting"] for p in points] == settings
+    for p in points:
+        assert p["episodes"] == 1 and 0.0 < p["mean_compute_share"] < 1.0
+        split = p["compute_by_kind"]
+        assert set(split) <= set(CYCLE_KINDS)
+        assert sum(k["share"] for k in split.values()) == pytest.approx(p["mean_compute_share"])
+    assert set(points[0]["compute_by_kind"]) == {"other"}  # plain LG-RHP's cycles have no check to name
+    assert sum(k["cycles"] for k in points[1]["compute_by_kind"].values()) >= 1
+    with open(out / folder_name("no fallback") / "cycles.csv") as f:
+        assert {r["method"] for r in csv.DictReader(f)} == {"LG-RHP (next-step check)"}
+    for name in settings:
+        assert json.loads((out / folder_name(name) / "setting.json").read_text()) == SETTINGS[name]
+    assert (out / "frontier.png").stat().st_size > 0 and "| no fallback |" in (out / "frontier.md").read_text()
+    # resumed: a setting with its result is not evaluated again
+    stamp = (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns
+    assert main(argv) == 0
+    assert (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns == stamp
+    # the caller's own patch is kept beside the setting's
+    monkeypatch.setenv("LGRHP_CONFIG_PATCH", '{"contact": {"friction_coefficient": 0.5}, "planner": {"tol": 1}}')
+    assert json.loads(patched_env({"max_iter": 40})["LGRHP_CONFIG_PATCH"]) == {
+        "contact": {"friction_coefficient": 0.5}, "planner": {"tol": 1, "lookahead": {"max_iter": 40}}}

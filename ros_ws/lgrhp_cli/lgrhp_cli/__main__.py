@@ -326,6 +326,12 @@ def cmd_binding(args: argparse.Namespace) -> int:
     return binding_main(args.binding_args)
 
 
+def cmd_frontier(args: argparse.Namespace) -> int:
+    from lgrhp_offline.frontier import main as frontier_main
+
+    return frontier_main(args.frontier_args)
+
+
 def cmd_results(args: argparse.Namespace) -> int:
     from lgrhp_offline.results import main as results_main
 
@@ -419,6 +425,9 @@ def main(argv: list[str] | None = None) -> int:
     binding = sub.add_parser("binding", help="which bound binds where the ground truth fails an outward large slope",
                              add_help=False)
     binding.set_defaults(func=cmd_binding, binding_args=[])
+    frontier = sub.add_parser("frontier", help="LG-RHP with the next-step check: episodes against compute (CS2-any)",
+                              add_help=False)
+    frontier.set_defaults(func=cmd_frontier, frontier_args=[])
     results = sub.add_parser("results", help="rebuild docs/results.md from the committed tables", add_help=False)
     results.set_defaults(func=cmd_results, results_args=[])
 
@@ -431,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
                    "incremental": "incremental_args", "evaluate": "evaluate_args",
-                   "results": "results_args", "binding": "binding_args"}.get(args.command)
+                   "results": "results_args", "binding": "binding_args", "frontier": "frontier_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
