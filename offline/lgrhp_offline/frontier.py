@@ -91,7 +91,7 @@ def compute_by_kind(folder: Path, method: str) -> dict:
     budget = sum(float(r["time_budget_s"]) for r in rows)
     split = {}
     for kind in CYCLE_KINDS:
-        mine = [r for r in rows if (cycle_kind(r) if method == LGRHP_CHECKED else "other") == kind]
+        mine = [r for r in rows if (cycle_kind(r) if method == LGRHP_CHECKED or r["status"] == "FAILED" else "other") == kind]
         if mine:
             split[kind] = (len(mine), sum(float(r["total_time_s"]) for r in mine) / budget)
     return split
@@ -123,6 +123,7 @@ def run_setting(name: str, base: Path, out: Path, checkpoints: Path, evaluate_ar
     row = result_row(folder, method)
     if row is None:
         raise SystemExit(f"frontier: the evaluation of {name!r} wrote no {FAMILY} row of {display_name(method)}")
+    shutil.rmtree(folder / "ground_truth", ignore_errors=True)  # the base's window starts: a copy, not a result
     return row
 
 
@@ -146,12 +147,15 @@ def format_table(points: list[dict]) -> str:
         lines.append(f"| {p['setting']} | {settings} | {100 * p['episode_success_rate']:.1f}% of {p['episodes']} "
                      f"| {walkable} | {100 * p['online_rate']:.1f}% | {100 * p['mean_compute_share']:.1f}% |")
     lines += ["", "Where the compute goes: each kind of cycle's compute over all the setting's cycles' budget "
-              "(cycles of that kind in brackets; the kinds add up to the mean compute).", "",
-              "| setting | " + " | ".join(CYCLE_KINDS) + " |", "| --- |" + " --- |" * len(CYCLE_KINDS)]
+              "(cycles of that kind in brackets; the kinds add up to the mean compute). The last column is a "
+              "floor: the mean compute were the failed cycles and those no candidate passed (which failed "
+              "next in these runs) to cost nothing.", "",
+              "| setting | " + " | ".join(CYCLE_KINDS) + " | floor |", "| --- |" + " --- |" * (len(CYCLE_KINDS) + 1)]
     for p in points:
-        cells = [f"{100 * p['compute_by_kind'][k]['share']:.1f}% ({p['compute_by_kind'][k]['cycles']})"
-                 if k in p["compute_by_kind"] else "-" for k in CYCLE_KINDS]
-        lines.append(f"| {p['setting']} | " + " | ".join(cells) + " |")
+        split = p["compute_by_kind"]
+        cells = [f"{100 * split[k]['share']:.1f}% ({split[k]['cycles']})" if k in split else "-" for k in CYCLE_KINDS]
+        floor = p["mean_compute_share"] - sum(split[k]["share"] for k in ("failed", "no candidate passed") if k in split)
+        lines.append(f"| {p['setting']} | " + " | ".join(cells) + f" | {100 * floor:.1f}% |")
     return "\n".join(lines)
 
 
@@ -161,18 +165,25 @@ def plot(points: list[dict], path: Path, targets: tuple[float, float] = (0.70, 0
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for p in points:
-        x, y = 100 * p["mean_compute_share"], 100 * p["episode_success_rate"]
-        ax.scatter([x], [y], s=30)
-        ax.annotate(p["setting"], (x, y), textcoords="offset points", xytext=(5, 4), fontsize=8)
-    ax.axhline(100 * targets[0], color="k", ls="--", lw=1, label="target: episodes walked")
-    ax.axvline(100 * targets[1], color="k", ls=":", lw=1, label="target: mean compute")
+    fig, ax = plt.subplots(figsize=(10, 4.8))
+    xs = [100 * p["mean_compute_share"] for p in points]
+    ys = [100 * p["episode_success_rate"] for p in points]
+    x_lim = (0.0, max(xs + [100 * targets[1]]) * 1.15)
+    y_lim = (min(ys + [100 * targets[0]]) - 5.0, 100.0)
+    ax.fill_between([x_lim[0], 100 * targets[1]], 100 * targets[0], y_lim[1], color="tab:green", alpha=0.12,
+                    label="both targets met")
+    for n, (p, x, y) in enumerate(zip(points, xs, ys), start=1):  # numbered: the names are in the legend
+        ax.scatter([x], [y], s=30, label=f"{n}: {p['setting']}")
+        ax.annotate(str(n), (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.axhline(100 * targets[0], color="k", ls="--", lw=1, label=f"target: {100 * targets[0]:.0f}% walked")
+    ax.axvline(100 * targets[1], color="k", ls=":", lw=1, label=f"target: mean compute {100 * targets[1]:.0f}%")
+    ax.set_xlim(*x_lim)
+    ax.set_ylim(*y_lim)
     ax.set_xlabel("mean compute / budget [%]")
     ax.set_ylabel(f"{FAMILY} windows walked [%]")
     ax.set_title("LG-RHP with the next-step check: episodes against compute")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -199,11 +210,15 @@ def main(argv: list[str] | None = None) -> int:
         row = run_setting(name, args.base, args.out, args.checkpoints, windows)
         points.append(point(name, row, compute_by_kind(args.out / folder_name(name), method_of(name))))
     text = format_table(points)
+    if os.environ.get(PATCH_ENV):
+        text += f"\n\nEvery run with `{PATCH_ENV}='{os.environ[PATCH_ENV]}'`."
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
     command = "./lgrhp frontier " + " ".join(argv if argv is not None else sys.argv[1:])
     (args.out / "frontier.md").write_text(text + "\n")
-    (args.out / "frontier.json").write_text(json.dumps({"command": command, "points": points}, indent=1) + "\n")
+    patch = os.environ.get(PATCH_ENV) or None
+    (args.out / "frontier.json").write_text(json.dumps({"command": command, PATCH_ENV: patch, "points": points},
+                                                       indent=1) + "\n")
     plot(points, args.out / "frontier.png")
     return 0
 

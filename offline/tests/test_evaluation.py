@@ -219,12 +219,13 @@ def test_tiny_frontier_run(tmp_path, monkeypatch):
         split = p["compute_by_kind"]
         assert set(split) <= set(CYCLE_KINDS)
         assert sum(k["share"] for k in split.values()) == pytest.approx(p["mean_compute_share"])
-    assert set(points[0]["compute_by_kind"]) == {"other"}  # plain LG-RHP's cycles have no check to name
+    assert set(points[0]["compute_by_kind"]) <= {"other", "failed"}  # plain LG-RHP's cycles have no check to name
     assert sum(k["cycles"] for k in points[1]["compute_by_kind"].values()) >= 1
     with open(out / folder_name("no fallback") / "cycles.csv") as f:
         assert {r["method"] for r in csv.DictReader(f)} == {"LG-RHP (next-step check)"}
     for name in settings:
         assert json.loads((out / folder_name(name) / "setting.json").read_text()) == SETTINGS[name]
+        assert not (out / folder_name(name) / "ground_truth").exists()  # the base's copy, removed after the run
     assert (out / "frontier.png").stat().st_size > 0 and "| no fallback |" in (out / "frontier.md").read_text()
     # resumed: a setting with its result is not evaluated again
     stamp = (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns
