@@ -101,8 +101,11 @@ def run_setting(name: str, base: Path, out: Path, checkpoints: Path, evaluate_ar
     """One setting's evaluation (skipped when its folder holds the result): its row.
     ``evaluate_args``: which windows (``./lgrhp evaluate``'s ``--cs2-any``, ``--limit``, ...)."""
     folder, method = out / folder_name(name), method_of(name)
-    if folder.exists() and json.loads((folder / "setting.json").read_text()) != SETTINGS[name]:
-        raise SystemExit(f"frontier: {folder} holds another setting's run; remove it to run {name!r}")
+    if folder.exists():
+        stamp = folder / "setting.json"
+        if not stamp.exists() or json.loads(stamp.read_text()) != SETTINGS[name]:
+            raise SystemExit(f"frontier: {folder} holds no run of {name!r} (its setting.json differs or is missing); "
+                             "remove it to run that setting")
     row = result_row(folder, method)
     if row is not None:
         return row

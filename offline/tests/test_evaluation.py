@@ -220,7 +220,7 @@ def test_tiny_frontier_run(tmp_path, monkeypatch):
         assert set(split) <= set(CYCLE_KINDS)
         assert sum(k["share"] for k in split.values()) == pytest.approx(p["mean_compute_share"])
     assert set(points[0]["compute_by_kind"]) <= {"other", "failed"}  # plain LG-RHP's cycles have no check to name
-    assert sum(k["cycles"] for k in points[1]["compute_by_kind"].values()) >= 1
+    assert "other" not in points[1]["compute_by_kind"]  # every checked cycle named by its message
     with open(out / folder_name("no fallback") / "cycles.csv") as f:
         assert {r["method"] for r in csv.DictReader(f)} == {"LG-RHP (next-step check)"}
     for name in settings:
@@ -231,6 +231,10 @@ def test_tiny_frontier_run(tmp_path, monkeypatch):
     stamp = (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns
     assert main(argv) == 0
     assert (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns == stamp
+    # a folder of another setting is not overwritten
+    (out / folder_name("no fallback") / "setting.json").write_text("{}\n")
+    with pytest.raises(SystemExit, match="holds no run of 'no fallback'"):
+        main(argv)
     # the caller's own patch is kept beside the setting's
     monkeypatch.setenv("LGRHP_CONFIG_PATCH", '{"contact": {"friction_coefficient": 0.5}, "planner": {"tol": 1}}')
     assert json.loads(patched_env({"max_iter": 40})["LGRHP_CONFIG_PATCH"]) == {
