@@ -6,7 +6,7 @@ fails runs to ``planner.lookahead.max_iter`` iterations, and the 1-step-PH fallb
 until it converges or reaches ``fallback_budget_fraction`` of the cycle's budget. Each setting
 below is one ``./lgrhp evaluate --methods lgrhp-checked`` run on the held-out CS2-any windows
 (one worker, its configuration patched through ``LGRHP_CONFIG_PATCH`` on top of the caller's
-own patch, in a process of its own), into ``<out>/<setting>/``; plain LG-RHP (no check) is run
+own patch, in a process of its own), into ``<out>/<key>/``; plain LG-RHP (no check) is run
 the same way, so every point is of the same hour. Each run starts from a copy of ``--base``: an
 evaluation folder with the ground truth's rows and window starts (so the walkable windows are
 counted and no ground truth is solved again). Resumable: a setting whose folder has its result is
@@ -27,22 +27,19 @@ from pathlib import Path
 from lgrhp_core.config import PATCH_ENV
 from lgrhp_core.methods import LGRHP, LGRHP_CHECKED, display_name
 
-#: name -> planner.lookahead settings ("configured": the configuration's own; None: plain LG-RHP)
+#: key (its folder, ``--settings``) -> (label, planner.lookahead settings: {} the configuration's own,
+#: None plain LG-RHP without the check)
 SETTINGS = {
-    "no check (plain LG-RHP)": None,
-    "configured": {},
-    "check 40 iterations": {"max_iter": 40},
-    "fallback 40% of the budget": {"fallback_budget_fraction": 0.4},
-    "check 40, fallback 40%": {"max_iter": 40, "fallback_budget_fraction": 0.4},
-    "check 30, fallback 30%": {"max_iter": 30, "fallback_budget_fraction": 0.3},
-    "no fallback": {"fallback_prediction_steps": 0},
+    "plain": ("no check (plain LG-RHP)", None),
+    "configured": ("configured", {}),
+    "check-40": ("check 40 iterations", {"max_iter": 40}),
+    "fallback-40": ("fallback 40% of the budget", {"fallback_budget_fraction": 0.4}),
+    "check-40-fallback-40": ("check 40, fallback 40%", {"max_iter": 40, "fallback_budget_fraction": 0.4}),
+    "check-30-fallback-30": ("check 30, fallback 30%", {"max_iter": 30, "fallback_budget_fraction": 0.3}),
+    "no-fallback": ("no fallback", {"fallback_prediction_steps": 0}),
 }
 FAMILY = "CS2-any"
 COPIED = ("results.json", "episodes.csv", "cycles.csv", "ground_truth")
-
-
-def folder_name(setting: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in setting).strip("_")
 
 
 def patched_env(settings: dict) -> dict:
@@ -54,8 +51,8 @@ def patched_env(settings: dict) -> dict:
     return dict(os.environ, **{PATCH_ENV: json.dumps(patch)})
 
 
-def method_of(name: str) -> str:
-    return LGRHP if SETTINGS[name] is None else LGRHP_CHECKED
+def method_of(key: str) -> str:
+    return LGRHP if SETTINGS[key][1] is None else LGRHP_CHECKED
 
 
 def result_row(folder: Path, method: str) -> dict | None:
@@ -97,20 +94,20 @@ def compute_by_kind(folder: Path, method: str) -> dict:
     return split
 
 
-def run_setting(name: str, base: Path, out: Path, checkpoints: Path, evaluate_args: list[str]) -> dict:
-    """One setting's evaluation (skipped when its folder holds the result): its row.
-    ``evaluate_args``: which windows (``./lgrhp evaluate``'s ``--cs2-any``, ``--limit``, ...)."""
-    folder, method = out / folder_name(name), method_of(name)
+def run_setting(key: str, base: Path, out: Path, checkpoints: Path, evaluate_args: list[str]) -> dict:
+    """One setting's evaluation into ``<out>/<key>/`` (skipped when that folder holds the result):
+    its row. ``evaluate_args``: which windows (``./lgrhp evaluate``'s ``--cs2-any``, ``--limit``, ...)."""
+    folder, method, settings = out / key, method_of(key), SETTINGS[key][1]
     if folder.exists():
         stamp = folder / "setting.json"
-        if not stamp.exists() or json.loads(stamp.read_text()) != SETTINGS[name]:
-            raise SystemExit(f"frontier: {folder} holds no run of {name!r} (its setting.json differs or is missing); "
+        if not stamp.exists() or json.loads(stamp.read_text()) != settings:
+            raise SystemExit(f"frontier: {folder} holds no run of {key!r} (its setting.json differs or is missing); "
                              "remove it to run that setting")
     row = result_row(folder, method)
     if row is not None:
         return row
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "setting.json").write_text(json.dumps(SETTINGS[name]) + "\n")
+    (folder / "setting.json").write_text(json.dumps(settings) + "\n")
     for item in COPIED:
         source, target = base / item, folder / item
         if source.is_dir():
@@ -120,18 +117,19 @@ def run_setting(name: str, base: Path, out: Path, checkpoints: Path, evaluate_ar
     evaluate_args = [*evaluate_args, "--families", FAMILY, "--methods", method, "--merge",
                      "--checkpoints", str(checkpoints), "--workers", "1", "--out", str(folder)]
     code = "import sys; from lgrhp_offline.evaluate import main; sys.exit(main(sys.argv[1:]))"
-    done = subprocess.run([sys.executable, "-P", "-c", code, *evaluate_args], env=patched_env(SETTINGS[name] or {}))
+    done = subprocess.run([sys.executable, "-P", "-c", code, *evaluate_args], env=patched_env(settings or {}))
     if done.returncode != 0:
-        raise SystemExit(f"frontier: the evaluation of {name!r} exited {done.returncode}")
+        raise SystemExit(f"frontier: the evaluation of {key!r} exited {done.returncode}")
     row = result_row(folder, method)
     if row is None:
-        raise SystemExit(f"frontier: the evaluation of {name!r} wrote no {FAMILY} row of {display_name(method)}")
+        raise SystemExit(f"frontier: the evaluation of {key!r} wrote no {FAMILY} row of {display_name(method)}")
     shutil.rmtree(folder / "ground_truth", ignore_errors=True)  # the base's window starts: a copy, not a result
     return row
 
 
-def point(name: str, row: dict, split: dict) -> dict:
-    return {"setting": name, "lookahead": SETTINGS[name], "episodes": row["episodes"],
+def point(key: str, row: dict, split: dict) -> dict:
+    label, settings = SETTINGS[key]
+    return {"key": key, "setting": label, "lookahead": settings, "episodes": row["episodes"],
             "episode_success_rate": row["episode_success_rate"],
             "walkable_success_rate": row.get("walkable_success_rate"), "online_rate": row["online_rate"],
             "mean_compute_share": row["mean_compute_s"] / row["mean_budget_s"],
@@ -203,15 +201,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cs2-any", type=int, default=200, help="CS2-any seeds 0..N-1 (the test ones are used)")
     parser.add_argument("--limit", type=int, default=0, help="at most this many windows (0: all)")
     parser.add_argument("--max-cycles", type=int, default=28, help="as ./lgrhp evaluate's")
-    parser.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS))
+    parser.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS),
+                        help="; ".join(f"{key}: {label}" for key, (label, _) in SETTINGS.items()))
     args = parser.parse_args(argv)
     if not (args.base / "ground_truth").is_dir():
         raise SystemExit(f"frontier: {args.base} has no ground_truth/ (the window starts of an evaluation)")
     points = []
     windows = ["--cs2-any", str(args.cs2_any), "--limit", str(args.limit), "--max-cycles", str(args.max_cycles)]
-    for name in tqdm(args.settings, desc="settings", unit="evaluation"):
-        row = run_setting(name, args.base, args.out, args.checkpoints, windows)
-        points.append(point(name, row, compute_by_kind(args.out / folder_name(name), method_of(name))))
+    for key in tqdm(args.settings, desc="settings", unit="evaluation"):
+        row = run_setting(key, args.base, args.out, args.checkpoints, windows)
+        points.append(point(key, row, compute_by_kind(args.out / key, method_of(key))))
     text = format_table(points)
     if os.environ.get(PATCH_ENV):
         text += f"\n\nEvery run with `{PATCH_ENV}='{os.environ[PATCH_ENV]}'`."

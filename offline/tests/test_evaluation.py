@@ -201,19 +201,19 @@ def test_tiny_frontier_run(tmp_path, monkeypatch):
     second run resumes."""
     import shutil
 
-    from lgrhp_offline.frontier import CYCLE_KINDS, SETTINGS, folder_name, main, patched_env
+    from lgrhp_offline.frontier import CYCLE_KINDS, SETTINGS, main, patched_env
     from lgrhp_offline.paths import EVALUATION_DIR
 
     base, out = tmp_path / "base", tmp_path / "frontier"
     (base / "ground_truth").mkdir(parents=True)
     for start in (EVALUATION_DIR / "ground_truth").glob("CS2-any_00004_cycle*.json"):
         shutil.copy2(start, base / "ground_truth")  # the window start: no ground truth solved here
-    settings = ["no check (plain LG-RHP)", "no fallback"]
+    settings = ["plain", "no-fallback"]
     argv = ["--base", str(base), "--checkpoints", "oracle_node/data/checkpoints", "--out", str(out),
             "--cs2-any", "5", "--max-cycles", "2", "--settings", *settings]
     assert main(argv) == 0
     points = json.loads((out / "frontier.json").read_text())["points"]
-    assert [p["setting"] for p in points] == settings
+    assert [p["key"] for p in points] == settings and points[0]["setting"] == "no check (plain LG-RHP)"
     for p in points:
         assert p["episodes"] == 1 and 0.0 < p["mean_compute_share"] < 1.0
         split = p["compute_by_kind"]
@@ -221,19 +221,19 @@ def test_tiny_frontier_run(tmp_path, monkeypatch):
         assert sum(k["share"] for k in split.values()) == pytest.approx(p["mean_compute_share"])
     assert set(points[0]["compute_by_kind"]) <= {"other", "failed"}  # plain LG-RHP's cycles have no check to name
     assert "other" not in points[1]["compute_by_kind"]  # every checked cycle named by its message
-    with open(out / folder_name("no fallback") / "cycles.csv") as f:
+    with open(out / "no-fallback" / "cycles.csv") as f:
         assert {r["method"] for r in csv.DictReader(f)} == {"LG-RHP (next-step check)"}
-    for name in settings:
-        assert json.loads((out / folder_name(name) / "setting.json").read_text()) == SETTINGS[name]
-        assert not (out / folder_name(name) / "ground_truth").exists()  # the base's copy, removed after the run
+    for key in settings:
+        assert json.loads((out / key / "setting.json").read_text()) == SETTINGS[key][1]
+        assert not (out / key / "ground_truth").exists()  # the base's copy, removed after the run
     assert (out / "frontier.png").stat().st_size > 0 and "| no fallback |" in (out / "frontier.md").read_text()
     # resumed: a setting with its result is not evaluated again
-    stamp = (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns
+    stamp = (out / "no-fallback" / "results.json").stat().st_mtime_ns
     assert main(argv) == 0
-    assert (out / folder_name("no fallback") / "results.json").stat().st_mtime_ns == stamp
+    assert (out / "no-fallback" / "results.json").stat().st_mtime_ns == stamp
     # a folder of another setting is not overwritten
-    (out / folder_name("no fallback") / "setting.json").write_text("{}\n")
-    with pytest.raises(SystemExit, match="holds no run of 'no fallback'"):
+    (out / "no-fallback" / "setting.json").write_text("{}\n")
+    with pytest.raises(SystemExit, match="holds no run of 'no-fallback'"):
         main(argv)
     # the caller's own patch is kept beside the setting's
     monkeypatch.setenv("LGRHP_CONFIG_PATCH", '{"contact": {"friction_coefficient": 0.5}, "planner": {"tol": 1}}')
