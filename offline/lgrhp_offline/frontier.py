@@ -86,12 +86,12 @@ def compute_by_kind(folder: Path, method: str) -> dict:
     with open(folder / "cycles.csv", newline="") as f:
         rows = [r for r in csv.DictReader(f) if r["family"] == FAMILY and r["method"] == display_name(method)]
     budget = sum(float(r["time_budget_s"]) for r in rows)
-    split = {}
-    for kind in CYCLE_KINDS:
-        mine = [r for r in rows if (cycle_kind(r) if method == LGRHP_CHECKED or r["status"] == "FAILED" else "other") == kind]
-        if mine:
-            split[kind] = (len(mine), sum(float(r["total_time_s"]) for r in mine) / budget)
-    return split
+    cycles, compute = dict.fromkeys(CYCLE_KINDS, 0), dict.fromkeys(CYCLE_KINDS, 0.0)
+    for r in rows:  # plain LG-RHP's cycles have no check to name: failed or other
+        kind = cycle_kind(r) if method == LGRHP_CHECKED or r["status"] == "FAILED" else "other"
+        cycles[kind] += 1
+        compute[kind] += float(r["total_time_s"])
+    return {kind: (cycles[kind], compute[kind] / budget) for kind in CYCLE_KINDS if cycles[kind]}
 
 
 def run_setting(key: str, base: Path, out: Path, checkpoints: Path, evaluate_args: list[str]) -> dict:
@@ -212,13 +212,13 @@ def main(argv: list[str] | None = None) -> int:
         row = run_setting(key, args.base, args.out, args.checkpoints, windows)
         points.append(point(key, row, compute_by_kind(args.out / key, method_of(key))))
     text = format_table(points)
-    if os.environ.get(PATCH_ENV):
-        text += f"\n\nEvery run with `{PATCH_ENV}='{os.environ[PATCH_ENV]}'`."
+    patch = os.environ.get(PATCH_ENV) or None
+    if patch:
+        text += f"\n\nEvery run with `{PATCH_ENV}='{patch}'`."
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
     command = "./lgrhp frontier " + " ".join(argv if argv is not None else sys.argv[1:])
     (args.out / "frontier.md").write_text(text + "\n")
-    patch = os.environ.get(PATCH_ENV) or None
     (args.out / "frontier.json").write_text(json.dumps({"command": command, PATCH_ENV: patch, "points": points},
                                                        indent=1) + "\n")
     plot(points, args.out / "frontier.png")
