@@ -98,6 +98,19 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     assert all(err < 0.03 for _, err in summary["landing_errors_m"])
     text = bag_report(bag, tmp_path / "report")
     assert "steps walked: 3" in text and (tmp_path / "report" / "com_tracking.png").stat().st_size > 10000
+    # the contact margins of every executed step, planned and measured, and their plots
+    from lgrhp_offline.contact_margins import margin_minima, step_margins
+
+    margins = step_margins(bag)
+    assert [m.cycle for m in margins] == [0, 1, 2]
+    for m in margins:
+        assert m.planned_cop_margin_m >= -1e-9  # the plan's CoP never leaves the sole
+        assert np.isfinite(m.measured_cop_margin_m) and m.measured_cop_margin_m <= np.min([0.105, 0.065])
+        assert 0 <= m.planned_friction_use < 1 and 0 <= m.measured_friction_use < 1  # flat ground: far from sliding
+        assert {len(m.planned[f].t) for f in (0, 1)} != {0}  # some loaded knots
+    assert "## Contact margins" in text and f"{1000 * margin_minima(margins)['planned_cop_margin_m']:.1f}" in text
+    for png in ("cop_per_step.png", "friction_use.png"):
+        assert (tmp_path / "report" / png).stat().st_size > 10000
     assert "robot fell: no" in out
     check_the_video_shows_talos_walking(bag, tmp_path / "video")
 

@@ -215,7 +215,9 @@ def format_tracking(summary: dict) -> str:
 
 def bag_report(bag: str | Path, out_dir: str | Path) -> str:
     """The paper-style tables of a run and its plots (planned against tracked CoM, landing error
-    per step, compute time against budget per cycle) written to ``out_dir``; returns the text."""
+    per step, compute time against budget per cycle, and per step the stance feet's centre of
+    pressure in their soles and their friction use, :mod:`lgrhp_offline.contact_margins`)
+    written to ``out_dir``; returns the text."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -242,8 +244,22 @@ def bag_report(bag: str | Path, out_dir: str | Path) -> str:
     if summary["landing_errors_m"]:
         lines += ["", "| step (cycle) | landing error [mm] |", "| --- | --- |"]
         lines += [f"| {c} | {1000 * e:.1f} |" for c, e in summary["landing_errors_m"]]
+    from lgrhp_offline import contact_margins
+
+    margins = contact_margins.step_margins(bag)
+    mu = contact_margins.world_friction_coefficient()
+    if margins:
+        minima = contact_margins.margin_minima(margins)
+        lines += ["", "## Contact margins", "",
+                  f"Per executed step, over the loaded feet (normal force >= {contact_margins.LOADED_FRACTION:.0%} of the "
+                  f"weight): the centre of pressure's distance to the sole's nearest edge, and the friction use "
+                  f"|f_t| / (mu f_n) against the world's mu = {mu} (1: the foot slides). Planned: the executed "
+                  f"plans' corner forces; measured: the simulator's foot wrenches.", "",
+                  contact_margins.format_minima(minima), "", contact_margins.margins_table(margins)]
     text = "\n".join(lines)
     (out_dir / "report.md").write_text(text + "\n")
+    if margins:
+        contact_margins.plot_margins(margins, out_dir, mu, contact_margins.configured_margins())
 
     s = tracking_series(bag)
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)

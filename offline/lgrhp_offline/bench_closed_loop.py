@@ -143,6 +143,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
     from lgrhp_offline.analysis import loop_summary, node_cpu_times, tracking_summary
     from lgrhp_offline.bench_controller import python_loop_s
+    from lgrhp_offline.contact_margins import margin_minima, step_margins
 
     name = f"{family}_{seed:05d}_{method}_{mode}"
     machine_s = python_loop_s()  # the machine's speed just before the run (it changes by the hour)
@@ -152,6 +153,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     proc = _run_with_limit(cmd, RUN_WALL_LIMIT_S)
     bag = work / "bags" / name
     summary = tracking_summary(bag) if bag.exists() else {}
+    minima = margin_minima(step_margins(bag)) if bag.exists() else margin_minima([])
     loop = loop_summary(bag) if bag.exists() else {"planned": 0, "on_time": 0, "timeouts": 0, "failed": 0, "fallbacks": []}
     landings = [e for _, e in summary.get("landing_errors_m", [])]
     terrain = generate_terrain(family, seed)
@@ -172,7 +174,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "steps_walked": summary.get("steps_walked", 0), "episode_steps": terrain.episode_steps,
             "window_end": window_end, "fell": bool(summary.get("fell")),
             "com_rms_m": summary.get("com_rms_m", float("nan")),
-            "landing_max_m": max(landings, default=float("nan"))}
+            "landing_max_m": max(landings, default=float("nan")), "contact_minima": minima}
 
 
 def crossed(r: dict) -> bool:
@@ -187,12 +189,12 @@ def _pct(a: int, b: int) -> str:
 
 def table(rows: list[dict], offline: dict) -> str:
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
-             "window walked | fell | CoM RMS | worst landing | real-time factor | controller tick (publishing; on a core) | "
-             "offline on time | machine |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "window walked | fell | CoM RMS | worst landing | CoP margin planned / measured (step) | friction use planned / "
+             "measured | real-time factor | controller tick (publishing; on a core) | offline on time | machine |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         if r["case"] == "stand":
-            lines.append(f"| stand (sim + controller) | - | synchronized | {r['exit']} | - | - | - | - | - | - | - | - | "
+            lines.append(f"| stand (sim + controller) | - | synchronized | {r['exit']} | - | - | - | - | - | - | - | - | - | - | "
                          f"{r['real_time_factor']:.2f} | - | - | - |")
             continue
         on, n = offline.get((r["terrain"], offline_method(r["method"], r["family"])), (0, 0))
@@ -205,9 +207,27 @@ def table(rows: list[dict], offline: dict) -> str:
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
             f"{'yes' if crossed(r) else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
-            f"{1000 * r['landing_max_m']:.1f} mm | {r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} | "
+            f"{1000 * r['landing_max_m']:.1f} mm | {_margins_text(r.get('contact_minima'))} | "
+            f"{r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} | "
             f"{_machine(r)} |")
     return "\n".join(lines)
+
+
+def _margins_text(minima: dict | None) -> str:
+    """"12.1 / -0.5 mm (3) | 0.42 / 1.10": the run's smallest CoP margins, planned and measured,
+    the step of the measured one, and its largest friction uses (older runs: -)."""
+    if not minima:
+        return "- | -"
+
+    def mm(v):
+        return f"{1000 * v:.1f}" if v == v else "-"
+
+    def use(v):
+        return f"{v:.2f}" if v == v else "-"
+
+    step = f" ({minima['worst_cop_cycle']})" if minima.get("worst_cop_cycle", -1) >= 0 else ""
+    return (f"{mm(minima['planned_cop_margin_m'])} / {mm(minima['measured_cop_margin_m'])} mm{step} | "
+            f"{use(minima['planned_friction_use'])} / {use(minima['measured_friction_use'])}")
 
 
 def _short_scheduling(scheduling: str) -> str:
@@ -225,8 +245,9 @@ def totals(rows: list[dict], offline: dict) -> str:
     """Per family, method and mode: on-time rate against the offline one on the same terrains,
     episodes walked, windows crossed, falls."""
     lines = ["| family | method | mode | runs | cycles on time (graph) | offline on time, same terrains | "
-             "deadlines missed | fallbacks | whole episode walked | window walked | fell |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "deadlines missed | fallbacks | whole episode walked | window walked | fell | "
+             "fell with every cycle on time | smallest CoP margin planned / measured | largest friction use planned / measured |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups: dict = {}
     for r in rows:
         if r["case"] != "stand":
@@ -238,8 +259,25 @@ def totals(rows: list[dict], offline: dict) -> str:
         walked = sum(r["steps_walked"] >= r["episode_steps"] and not r["fell"] for r in rs)
         lines.append(f"| {family} | {method} | {mode} | {len(rs)} | {_pct(on, n)} ({on}/{n}) | {_pct(off_on, off_n)} | "
                      f"{sum(r['deadlines_missed'] for r in rs)} | {sum(r['fallbacks'] for r in rs)} | {walked}/{len(rs)} | "
-                     f"{sum(crossed(r) for r in rs)}/{len(rs)} | {sum(r['fell'] for r in rs)}/{len(rs)} |")
+                     f"{sum(crossed(r) for r in rs)}/{len(rs)} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
+                     f"{sum(r['fell'] and r['on_time'] == r['cycles'] for r in rs)}/{len(rs)} | "
+                     f"{_group_margins([r.get('contact_minima') for r in rs])} |")
     return "\n".join(lines)
+
+
+def _group_margins(minima: list) -> str:
+    """The smallest CoP margins and largest friction uses over a group of runs (planned /
+    measured), from the runs that recorded them."""
+    minima = [m for m in minima if m]
+    if not minima:
+        return "- | -"
+
+    def pick(key, fn, scale, fmt):
+        values = [m[key] for m in minima if m[key] == m[key]]
+        return format(scale * fn(values), fmt) if values else "-"
+
+    return (f"{pick('planned_cop_margin_m', min, 1000, '.1f')} / {pick('measured_cop_margin_m', min, 1000, '.1f')} mm | "
+            f"{pick('planned_friction_use', max, 1, '.2f')} / {pick('measured_friction_use', max, 1, '.2f')}")
 
 
 def cpu_table(rows: list[dict]) -> str:

@@ -222,7 +222,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
 
             out = Path(args.out) if args.out else Path(args.bag).with_name(Path(args.bag).name + "_report")
             print(bag_report(args.bag, out))
-            print(f"\nwrote {out}/(report.md, com_tracking.png, steps_and_cycles.png)")
+            print(f"\nwrote {out}/(report.md, com_tracking.png, steps_and_cycles.png, cop_per_step.png, friction_use.png)")
             return 0
         if args.bag_command == "render":
             return _bag_render(args)
