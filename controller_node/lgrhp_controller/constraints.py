@@ -61,3 +61,17 @@ def torque_limits(qp: QpTerms, mass_matrix, nle, tau_max: np.ndarray) -> None:
         qp.c_in[rows, qp.nv:] = -qp.contact_jac[:, 6:].T
     qp.l_in[rows] = -ca.DM(tau_max) - nle[6:]
     qp.u_in[rows] = ca.DM(tau_max) - nle[6:]
+
+
+def joint_position_limits(qp: QpTerms, q_joints, v_joints, lower, upper, margin_rad, horizon_s) -> None:
+    """Each joint's acceleration keeps it ``margin_rad`` inside its URDF range over the next
+    ``horizon_s`` (q + v T + dv T^2 / 2 within the range, as TSID's joint bounds do): MuJoCo
+    enforces the range, and a joint the QP drives into it (an ankle at its dorsiflexion limit)
+    makes the simulator's contact forces differ from the QP's, the foot rolls (na rows).
+    ``q_joints``, ``v_joints`` (na,) the QP's joints; ``lower``, ``upper`` (na,) their range."""
+    rows = qp.joint_limit_rows()
+    na = qp.nv - 6
+    qp.c_in[rows, 6:qp.nv] = ca.DM.eye(na)
+    scale = 2.0 / (horizon_s * horizon_s)
+    qp.l_in[rows] = scale * (ca.DM(lower) + margin_rad - q_joints - horizon_s * v_joints)
+    qp.u_in[rows] = scale * (ca.DM(upper) - margin_rad - q_joints - horizon_s * v_joints)

@@ -43,7 +43,7 @@ STANCES = {(True, True): (LEFT, RIGHT), (True, False): (LEFT,), (False, True): (
 GAINS = ("com_kp", "angular_momentum_kp", "swing_foot_kp", "base_orientation_kp", "posture_kp", "contact_kp")
 WEIGHTS = ("momentum_linear", "momentum_angular", "swing_foot", "base_orientation", "posture_legs",
            "posture_upper_body", "force_reference", "acceleration_regularisation")
-OTHER_PARAMS = ("friction_coefficient", "min_normal_force_n")
+OTHER_PARAMS = ("friction_coefficient", "min_normal_force_n", "joint_limit_margin_rad", "joint_limit_horizon_s")
 PARAMS = GAINS + WEIGHTS + OTHER_PARAMS
 
 
@@ -100,7 +100,8 @@ def _symbols(shapes: dict) -> dict:
 
 def params_vector(wbc) -> np.ndarray:
     """The ``params`` input of the controller ``wbc``: its gains, weights, friction, min force."""
-    values = {**wbc.kp, **wbc.w, "friction_coefficient": wbc.mu, "min_normal_force_n": wbc.min_normal_force_n}
+    values = {**wbc.kp, **wbc.w, "friction_coefficient": wbc.mu, "min_normal_force_n": wbc.min_normal_force_n,
+              "joint_limit_margin_rad": wbc.joint_limit_margin_rad, "joint_limit_horizon_s": wbc.joint_limit_horizon_s}
     return np.array([values[name] for name in PARAMS], float)
 
 
@@ -148,6 +149,10 @@ def build(wbc, stance: tuple) -> tuple[ca.Function, dict]:
     qp.add_tasks()
     constraints.floating_base_dynamics(qp, mass_matrix, s.nle)
     constraints.torque_limits(qp, mass_matrix, s.nle, wbc.tau_max_qp)
+    # the QP's joints: q = posture - q_error (the posture is a constant of the function)
+    q_joints = ca.DM(wbc.q_posture_qp[7:]) - s.q_error
+    constraints.joint_position_limits(qp, q_joints, s.v[6:], wbc.q_lower_qp, wbc.q_upper_qp,
+                                      params["joint_limit_margin_rad"], params["joint_limit_horizon_s"])
     name = "wbc_qp_" + ("_".join(("left", "right")[f] for f in stance) or "flight")
     function = ca.Function(name, list(sym.values()), [ca.densify(getattr(qp, o)) for o in OUTPUTS],
                            list(sym), list(OUTPUTS), {"cse": True})

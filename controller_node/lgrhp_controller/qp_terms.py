@@ -6,7 +6,7 @@ Each task (:mod:`lgrhp_controller.tasks`) and constraint (:mod:`lgrhp_controller
 writes its own rows, as CasADi SX expressions of the tick's inputs
 (:mod:`lgrhp_controller.qp_function` composes them once per contact mode into one function).
 Row layout: A = [floating-base dynamics (6); rigid contact (6 per stance foot)], C = [friction
-and normal force (21 per stance foot); torque limits (na)].
+and normal force (21 per stance foot); torque limits (na); joint position limits (na)].
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ class QpTerms:
     g: ca.SX                    # (n,)
     eq_a: ca.SX                 # (6 + 6 s, n)
     eq_b: ca.SX
-    c_in: ca.SX                 # (21 s + na, n)
+    c_in: ca.SX                 # (21 s + 2 na, n)
     l_in: ca.SX
     u_in: ca.SX
     contact_jac: ca.SX          # (12 s, nv): the corner points' Jacobians, stacked
@@ -42,7 +42,7 @@ class QpTerms:
         """All-zero terms (structural zeros: an entry no term writes costs nothing)."""
         s, na = len(stance), nv - 6
         n = nv + 12 * s
-        n_in = FOOT_FORCE_ROWS * s + na
+        n_in = FOOT_FORCE_ROWS * s + 2 * na
         return cls(nv, stance, ca.SX(n, n), ca.SX(n, 1), ca.SX(6 + 6 * s, n), ca.SX(6 + 6 * s, 1),
                    ca.SX(n_in, n), ca.SX.zeros(n_in, 1) - INFINITY, ca.SX.zeros(n_in, 1), ca.SX(12 * s, nv))
 
@@ -71,7 +71,11 @@ class QpTerms:
         self.g[:nv] -= weighted.T @ ca.vertcat(*self.task_targets)
 
     def torque_rows(self) -> slice:
-        return torque_rows(len(self.stance))
+        return torque_rows(len(self.stance), self.nv - 6)
+
+    def joint_limit_rows(self) -> slice:
+        start = FOOT_FORCE_ROWS * len(self.stance) + self.nv - 6
+        return slice(start, start + self.nv - 6)
 
 
 def contact_rows(num_stance_feet: int) -> slice:
@@ -79,6 +83,6 @@ def contact_rows(num_stance_feet: int) -> slice:
     return slice(0, FOOT_FORCE_ROWS * num_stance_feet)
 
 
-def torque_rows(num_stance_feet: int) -> slice:
-    """The rows of C that bound the joint torques: tau = C[rows] x + h_j."""
-    return slice(FOOT_FORCE_ROWS * num_stance_feet, None)
+def torque_rows(num_stance_feet: int, na: int) -> slice:
+    """The rows of C that bound the ``na`` joint torques: tau = C[rows] x + h_j."""
+    return slice(FOOT_FORCE_ROWS * num_stance_feet, FOOT_FORCE_ROWS * num_stance_feet + na)

@@ -8,7 +8,8 @@ Equalities: the floating-base rows of  M dv + h = J_c^T f  (6), and each stance 
 acceleration  J dv + J_dot v = -kd v_foot  (6 per foot: a contact that does not slide or turn).
 Inequalities: per corner a friction pyramid and a unilateral force (together the centre of
 pressure stays in the sole rectangle), each foot's total normal force below the force ramp's
-bound, and |tau| below the URDF's effort limits.
+bound, |tau| below the URDF's effort limits, and each joint's acceleration such that it stays
+inside its URDF range over a short horizon (``controller.joint_limits``).
 Cost (weighted least squares, weights and gains in the config's ``controller`` section):
 centroidal momentum rate (CoM PD on the plan's CoM and the plan's force-implied acceleration;
 angular momentum P on the plan's L), the swing sole's pose (PD on the min-jerk swing), the base
@@ -31,6 +32,7 @@ from lgrhp_controller.qp_terms import contact_rows, torque_rows
 from lgrhp_controller.reference import CentroidalReference
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
+from lgrhp_core.margins import contact_margins
 from lgrhp_core.talos import load_talos
 
 
@@ -86,9 +88,12 @@ class WholeBodyController:
         self.nv, self.na = self.model.nv, self.model.nv - 6
         self.mass_kg = self.talos.mass_kg
         self.weight_n = self.mass_kg * 9.81
-        self.mu = float(cfg["contact"]["friction_coefficient"])
+        # the plans' contact margins (lgrhp_core.margins): the same inset force points and
+        # share of the friction pyramid while tracking; the plan's forces are only a reference
+        margins = contact_margins(cfg)
+        self.mu = margins.planned_friction_coefficient
         self.tau_max = np.array(self.model.effortLimit[6:])
-        self.corners_sole = self.talos.foot.corners_sole.copy()
+        self.corners_sole = margins.contact_points_sole(self.talos.foot.corners_sole)
         self.q_posture = self.talos.q_reference.copy()
         self.joint_names = [self.model.names[i] for i in range(2, self.model.njoints)]
         # the QP's model: the full model with the locked joints fixed at the posture
@@ -128,6 +133,13 @@ class WholeBodyController:
             raise ValueError(f"the QP's model has joints with more coordinates than velocities (nq {self.qp_model.nq}, "
                              f"nv {self.nv_qp})")
         self.joint_posture_qp = self.q_posture_qp[7:].copy()
+        # the QP's joints stay this far inside their URDF range, looking this far ahead
+        limits = self.cfg["joint_limits"]
+        # (disabled: a margin so far outside the range that the rows never bind)
+        self.joint_limit_margin_rad = float(limits["margin_rad"]) if limits.get("enabled", True) else -1.0e3
+        self.joint_limit_horizon_s = float(limits["horizon_s"])
+        self.q_lower_qp = np.array(self.qp_model.lowerPositionLimit[7:])
+        self.q_upper_qp = np.array(self.qp_model.upperPositionLimit[7:])
         self.tick_mode = str(self.cfg.get("tick", "native"))
         if self.tick_mode not in ("native", "python"):
             raise ValueError(f"controller.tick: {self.tick_mode!r} is neither 'native' nor 'python'")
@@ -290,7 +302,7 @@ class WholeBodyController:
                 raise QpInfeasible(f"inverse-dynamics QP: {status} (also without torque limits)")
             status += "_WITHOUT_TORQUE_LIMITS"
         # the actuated rows of the dynamics: tau = M_j dv + h_j - Jc_j^T f, the torque limits' rows
-        tau = qp["c_in"][torque_rows(len(stance))] @ x + d.nle[6:]
+        tau = qp["c_in"][torque_rows(len(stance), self.nv_qp - 6)] @ x + d.nle[6:]
         return self._output(stance, x, tau, q_full, com, d.Ag[3:6] @ v, soles, status)
 
     def _qp_function(self, stance: tuple) -> qp_function.QpFunction:

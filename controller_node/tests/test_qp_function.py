@@ -86,7 +86,7 @@ def test_compiled_and_interpreted_functions_agree(wbc, stance):
     assert compiled.mode == "compiled" and interpreted.mode == "interpreted"
     a, b = _qp(wbc, compiled, q, v, ref), _qp(wbc, interpreted, q, v, ref)
     n = wbc.nv_qp + 12 * len(stance)
-    assert a["h"].shape == (n, n) and a["c_in"].shape == (21 * len(stance) + wbc.nv_qp - 6, n)
+    assert a["h"].shape == (n, n) and a["c_in"].shape == (21 * len(stance) + 2 * (wbc.nv_qp - 6), n)
     for name in qp_function.OUTPUTS:
         np.testing.assert_allclose(a[name], b[name], rtol=1e-12, atol=1e-9, err_msg=name)
     np.testing.assert_allclose(a["h"], a["h"].T, atol=1e-9)  # H symmetric, as ProxSuite assumes
@@ -119,3 +119,29 @@ def test_a_damaged_cached_library_is_set_aside(wbc, tmp_path, monkeypatch):
     assert qp.mode == "interpreted"
     assert library.with_suffix(".broken").read_bytes() == b"\x7fELF truncated" and not library.exists()
     assert any("does not load" in line for line in lines) and any("no C compiler" in line for line in lines)
+
+
+def test_joint_limit_rows_keep_a_joint_inside_its_range(wbc):
+    """A left ankle 0.01 rad from its dorsiflexion limit and moving toward it: the rows bound its
+    acceleration so that it stops margin_rad inside the range within the horizon, and the QP's
+    solution keeps to them (both feet standing, the CoM asked to move)."""
+    q, v = wbc.talos.q_reference.copy(), np.zeros(wbc.nv)
+    names = wbc.joint_names
+    ankle = names.index("leg_left_5_joint")
+    q[7 + ankle] = wbc.model.lowerPositionLimit[7 + ankle] + 0.01
+    v[6 + ankle] = -0.5
+    soles, com = wbc.update_state(q, v)
+    ref = standing_reference(com + [0.05, 0.0, -0.05], soles, wbc.weight_n)
+    function = qp_function.QpFunction(wbc, (LEFT, RIGHT), "compiled")
+    qp = _qp(wbc, function, q, v, ref)
+    rows = slice(21 * 2 + wbc.nv_qp - 6, None)
+    qp_ankle = list(wbc.qp_model.names)[2:].index("leg_left_5_joint")
+    T, m = wbc.joint_limit_horizon_s, wbc.joint_limit_margin_rad
+    lower = wbc.q_lower_qp[qp_ankle]
+    expected_lower = 2 / T**2 * (lower + m - q[7 + ankle] - T * v[6 + ankle])
+    assert qp["l_in"][rows][qp_ankle] == pytest.approx(expected_lower, rel=1e-9)
+    assert qp["c_in"][rows][qp_ankle, 6 + qp_ankle] == 1.0 and np.count_nonzero(qp["c_in"][rows][qp_ankle]) == 1
+    out = wbc.compute(q, v, ref)
+    dv = out.dv[6 + ankle]
+    assert dv >= expected_lower - 1e-6  # the QP decelerates the ankle at least this hard
+    assert q[7 + ankle] + T * v[6 + ankle] + 0.5 * T**2 * dv >= lower + m - 1e-6

@@ -287,7 +287,7 @@ static int compute_impl(void* handle, int stance_code, const double* ref, const 
   *status_out = status;
   // the actuated rows of the dynamics: tau = M_j dv + h_j - Jc_j^T f, the torque limits' rows
   const Index torque_start = t.contact_rows_per_foot * f.n_stance;
-  const VectorXd tau = C.middleRows(torque_start, n_in - torque_start) * x + d.nle.tail(nv - 6);
+  const VectorXd tau = C.middleRows(torque_start, nv - 6) * x + d.nle.tail(nv - 6);  // then the joint limits' rows
   Eigen::Map<const VectorXd> qf(q_full, t.full_model.nq);
   const VectorXd& gravity = pinocchio::computeGeneralizedGravity(t.full_model, *t.full_data, qf);
   Eigen::Map<VectorXd> tau_out(tau_full, t.full_model.nv - 6);

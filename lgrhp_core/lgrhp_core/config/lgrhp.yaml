@@ -10,6 +10,12 @@ robot:
 
 contact:
   friction_coefficient: 0.3           # mu, linearised as a 4-facet pyramid
+  # margins that plans and the controller keep (lgrhp_core.margins): each loaded foot's centre of
+  # pressure at least cop_margin_m [m] inside its sole's edges (the force points are the sole's corners
+  # inset by it; below half the sole's width, 0.065 m), and each corner force's tangent components within
+  # friction_use_max (0, 1] of the pyramid. The data sets, oracles and tables were made with 0.0 and 1.0.
+  cop_margin_m: 0.0
+  friction_use_max: 1.0
   force_component_limit_n: 400.0      # |f_x|, |f_y|, |f_z| bound per corner
   gravity_mps2: [0.0, 0.0, -9.81]
 
@@ -148,6 +154,10 @@ controller:
   # simulator's PD with the full model's gravity torque as feed-forward: kp = 20 x effort limit
   # [N m/rad] (the limit is reached 0.05 rad off the posture), kd = 0.05 s x kp
   locked_joints: {prefixes: [arm_, gripper_, head_], kp_per_effort_limit: 20.0, kd_per_kp_s: 0.05}
+  # each QP joint's acceleration keeps it margin_rad inside its URDF range over horizon_s (q + v T +
+  # dv T^2 / 2): MuJoCo enforces the range, and an ankle the QP drove into its dorsiflexion limit made
+  # the simulator's contact forces differ from the QP's and the trailing foot roll (CS2 seed 14)
+  joint_limits: {enabled: true, margin_rad: 0.02, horizon_s: 0.05}
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
   min_normal_force_n: 0.0
   # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
