@@ -108,3 +108,18 @@ def test_a_node_runs_under_sched_fifo_when_permitted(processes, ros_env, tmp_pat
     assert "(normal scheduling)" in log, log
     assert os.sched_getscheduler(proc.pid) == os.SCHED_OTHER
     assert processes.stop(proc) == 0, proc.log_path.read_text()
+
+
+def test_nodes_refuse_contact_margins_that_cannot_be_kept(processes, ros_env):
+    """A CoP margin of half the sole's width or more, or a friction share outside (0, 1], stops the
+    planner and the controller at start-up (exit 2) with a message naming the key and the value."""
+    import json
+
+    for patch, words in (({"contact": {"cop_margin_m": 0.07}}, "contact.cop_margin_m = 0.07 m leaves no centre-of-pressure"),
+                         ({"contact": {"friction_use_max": 1.5}}, "contact.friction_use_max = 1.5 is outside (0, 1]")):
+        env = {**ros_env, "LGRHP_CONFIG_PATCH": json.dumps(patch)}
+        for node in ("planner", "controller"):
+            proc = processes.start(f"{node}_{next(iter(patch['contact']))}", [venv_script(f"lgrhp-{node}")], env=env)
+            assert proc.wait(timeout=120) == 2, proc.log_path.read_text()
+            log = proc.log_path.read_text()
+            assert f"configuration error: {words}" in log and "Traceback" not in log, log

@@ -22,7 +22,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 
-from lgrhp_core.config import load_config
+from lgrhp_core.config import ConfigError, load_config
 
 #: the recorder node's name: nodes that must not start before it listens look for it
 RECORDER_NODE = "recorder"
@@ -180,7 +180,11 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
     code = 0
     profile = _start_profile()
     try:
-        node = make_node()
+        try:
+            node = make_node()
+        except ConfigError as exc:  # refused at start-up: say which value, no traceback
+            print(f"[{getattr(make_node, '__name__', 'node')}] configuration error: {exc}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
         if lean:
             from lgrhp_ros.executor import LeanExecutor
 

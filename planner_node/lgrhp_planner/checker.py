@@ -16,6 +16,7 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.config import load_config
 from lgrhp_core.cycle import phase_duration_bounds
 from lgrhp_core.frames import ContactFrame
+from lgrhp_core.margins import contact_margins
 from lgrhp_core.plan import Plan
 from lgrhp_core.terrain import Terrain
 
@@ -33,7 +34,7 @@ def check_plan(plan: Plan, terrain: Terrain, duration_bounds: np.ndarray | None 
     """Residual per constraint family (see module doc). ``duration_bounds`` (3S, 2) default
     to the configured double-support / swing bounds."""
     cfg = load_config()
-    mu = float(cfg["contact"]["friction_coefficient"])
+    mu = contact_margins(cfg).planned_friction_coefficient
     g = np.array(cfg["contact"]["gravity_mps2"], dtype=float)
     limit = float(cfg["contact"]["force_component_limit_n"])
     res = {k: 0.0 for k in DEFAULT_TOLERANCES}

@@ -18,6 +18,11 @@ import yaml
 PATCH_ENV = "LGRHP_CONFIG_PATCH"
 
 
+class ConfigError(ValueError):
+    """A configuration value that cannot be used (the message names its key and value); a node
+    that meets one at start-up exits 2 with the message (:func:`lgrhp_ros.runtime.run_node`)."""
+
+
 def _merge(base: dict, patch: dict) -> None:
     for key, value in patch.items():
         if isinstance(value, dict) and isinstance(base.get(key), dict):

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from lgrhp_core.config import load_config
+from lgrhp_core.margins import contact_margins
 from lgrhp_core.methods import BASELINE, LGRHP, formulation_id
 from lgrhp_core.plan import Plan
 from lgrhp_core.talos import load_talos
@@ -98,10 +99,14 @@ class CompiledTO:
         talos = load_talos()
         self.form = form
         self.mass_kg = talos.mass_kg
-        self.corners_sole = talos.foot.corners_sole.copy()
-        self.corners_sole[:, 2] = 0.0  # corners on the surface; the sole centre is the foothold
+        margins = contact_margins(cfg)
+        self.foot_corners_sole = talos.foot.corners_sole.copy()
+        self.foot_corners_sole[:, 2] = 0.0  # corners on the surface; the sole centre is the foothold
+        # the forces act at the corners inset by the CoP margin (lgrhp_core.margins); the whole
+        # foot (its real corners) must fit on its patch
+        self.corners_sole = margins.contact_points_sole(self.foot_corners_sole)
         self.gravity = np.array(cfg["contact"]["gravity_mps2"], dtype=float)
-        self.mu = float(cfg["contact"]["friction_coefficient"])
+        self.mu = margins.planned_friction_coefficient
         self.cfg = pc
         self.sch = Schedule(form.num_steps, int(pc["knots_per_phase"]))
         self.poly = load_polytope()
@@ -141,7 +146,7 @@ class CompiledTO:
         acc = con.centroidal_dynamics(b, sch, x, forces, T, corners, self.mass_kg, self.gravity, bound)
         con.friction_cone(b, sch, forces, rotations, self.mu)
         con.unilateral(b, forces, rotations)
-        con.foothold_on_surface(b, sch, p, rotations, offsets, edges_a, edges_b, self.corners_sole,
+        con.foothold_on_surface(b, sch, p, rotations, offsets, edges_a, edges_b, self.foot_corners_sole,
                                 float(pc["foot_edge_margin_m"]))
         reach = pc["step_reach_m"]
         con.step_reachability(b, sch, foot_pos, rotations, mirror,
