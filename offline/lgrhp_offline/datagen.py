@@ -191,6 +191,47 @@ def unlisted_shards(out_dir: Path, families: dict[str, int]) -> list[dict]:
     return found
 
 
+def ground_truth_settings() -> dict:
+    """The configuration values the ground truth's plans depend on beyond the code (the contact
+    margins, friction, CoM polytopes, patch-edge margin): a data set is made under one set of them."""
+    from lgrhp_core.config import load_config
+
+    cfg = load_config()
+    contact, planner = cfg["contact"], cfg["planner"]
+    return {"contact.friction_coefficient": float(contact["friction_coefficient"]),
+            "contact.cop_margin_m": float(contact.get("cop_margin_m", 0.0)),
+            "contact.friction_use_max": float(contact.get("friction_use_max", 1.0)),
+            "planner.com_polytope": str(planner.get("com_polytope", "inner")),
+            "planner.com_polytope_slack_m": float(planner.get("com_polytope_slack_m", 0.0)),
+            "planner.foot_edge_margin_m": float(planner["foot_edge_margin_m"])}
+
+
+#: what a data set made before its manifest recorded the settings was made with
+SETTINGS_BEFORE_RECORDED = {"contact.friction_coefficient": 0.3, "contact.cop_margin_m": 0.0,
+                            "contact.friction_use_max": 1.0, "planner.com_polytope": "inner",
+                            "planner.com_polytope_slack_m": 0.0, "planner.foot_edge_margin_m": 0.0}
+
+
+class DataSetSettingsError(RuntimeError):
+    """A data set whose ground truth was made under other settings than the configuration's."""
+
+
+def check_settings(out_dir: Path, settings: dict) -> None:
+    """Refuse to add to the data set in ``out_dir`` when its manifest's ground-truth settings differ
+    from ``settings`` (one data set, one ground truth), naming each difference."""
+    manifest_path = out_dir / "manifest.json"
+    if not manifest_path.exists():
+        return
+    manifest = json.loads(manifest_path.read_text())
+    if not manifest.get("terrains"):
+        return
+    old = manifest.get("ground_truth_settings", SETTINGS_BEFORE_RECORDED)
+    differ = [f"{key}: {old.get(key)!r} there, {value!r} now" for key, value in settings.items() if old.get(key) != value]
+    if differ:
+        raise DataSetSettingsError(f"the data set {out_dir} was made under other settings ({'; '.join(differ)}): "
+                                   "give another --out, or the configuration it was made with (LGRHP_CONFIG_PATCH)")
+
+
 def write_manifest(out_dir: Path, families: dict[str, int], summaries: list[dict]) -> None:
     import casadi
 
@@ -205,6 +246,8 @@ def write_manifest(out_dir: Path, families: dict[str, int], summaries: list[dict
         "dataset_version": DATASET_VERSION,
         "command": "./lgrhp datagen " + " ".join(f"--{f.lower()} {n}" for f, n in families.items()),
         "ground_truth": "baseline RHP with a 3-step prediction horizon, offline, warm start from two cycles before",
+        "ground_truth_settings": old.get("ground_truth_settings", ground_truth_settings()) if old.get("terrains")
+        else ground_truth_settings(),
         "split": "seed % 5 == 4 -> test (not rolled out here), else train",
         "next_surfaces": NEXT_SURFACES,
         "families": {f: {"seeds": list(range(n)), "test_seeds": [s for s in range(n) if is_test_seed(s)],
@@ -235,6 +278,11 @@ def main(argv: list[str] | None = None) -> int:
     add_executor_arguments(parser, os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=DATA_DIR)
     args = parser.parse_args(argv)
+    try:
+        check_settings(args.out, ground_truth_settings())
+    except DataSetSettingsError as exc:
+        print(f"lgrhp datagen: {exc}")
+        return 2
     families = data_set_families(args.out / "manifest.json",
                                  {f: getattr(args, f.lower().replace("-", "_")) for f in DEFAULT_SEEDS})
     tasks = [TerrainTask(f, s, args.max_cycles) for f, n in families.items() for s in range(n)

@@ -5,12 +5,13 @@ import json
 
 import numpy as np
 
+from lgrhp_core.config import load_config
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_offline.datagen import is_test_seed, main
+from lgrhp_offline.datagen import ground_truth_settings, is_test_seed, main
 from lgrhp_oracle.features import NEXT_SURFACES
 
 
-def test_tiny_datagen_run_and_resume(tmp_path):
+def test_tiny_datagen_run_and_resume(tmp_path, monkeypatch, capsys):
     assert main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
     shards = sorted((tmp_path / "CS1").glob("shard_*.npz"))
     assert [p.name for p in shards] == ["shard_00000.npz", "shard_00001.npz"]
@@ -36,6 +37,18 @@ def test_tiny_datagen_run_and_resume(tmp_path):
     assert set(manifest["terrains"]) == {"CS1/0", "CS1/1"} and manifest["samples"] == 4
     assert not manifest["families"]["CS1"]["pending_training_seeds"]
     assert is_test_seed(4) and not is_test_seed(3)
+    # the manifest says what the ground truth was made under; other settings do not extend it
+    assert manifest["ground_truth_settings"] == ground_truth_settings()
+    monkeypatch.setenv("LGRHP_CONFIG_PATCH", json.dumps({"contact": {"cop_margin_m": 0.02}}))
+    load_config.cache_clear()
+    try:
+        assert main(["--cs1", "3", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 2
+    finally:
+        monkeypatch.delenv("LGRHP_CONFIG_PATCH")
+        load_config.cache_clear()
+    out = capsys.readouterr().out
+    assert "contact.cop_margin_m: 0.0 there, 0.02 now" in out and "another --out" in out
+    assert not (tmp_path / "CS1" / "shard_00002.npz").exists()
 
 
 def test_a_truncated_shard_or_one_of_another_spec_is_named_and_made_again(tmp_path, capsys):
