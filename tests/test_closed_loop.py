@@ -112,6 +112,15 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     for png in ("cop_per_step.png", "friction_use.png"):
         assert (tmp_path / "report" / png).stat().st_size > 10000
     assert "robot fell: no" in out
+    # the recorded plans walked again in one process (./lgrhp bag replay): no fall, every step
+    # started, and the diagnostics say where each joint and foot stand
+    from lgrhp_offline.replay import replay
+
+    lines = []
+    result = replay(bag, from_s=2.0, every_s=0.5, log=lines.append)
+    assert result.fell_at_s is None and result.steps == 3, result.lines[-5:]
+    assert lines == result.lines and len(lines) >= 8
+    assert all("nearest limit" in line and "measured" in line and "QP" in line for line in lines), lines
     check_the_video_shows_talos_walking(bag, tmp_path / "video")
 
 

@@ -226,6 +226,15 @@ def cmd_bag(args: argparse.Namespace) -> int:
             return 0
         if args.bag_command == "render":
             return _bag_render(args)
+        if args.bag_command == "replay":
+            from lgrhp_offline.replay import replay
+
+            result = replay(args.bag, args.until_s, args.from_s, args.every_s)
+            if result.fell_at_s is not None:
+                print(f"replay: the robot fell at t = {result.fell_at_s:.3f} s, in step {result.steps}")
+                return 1
+            print(f"replay: no fall up to t = {result.end_s:.3f} s ({result.steps} steps started)")
+            return 0
     except BagError as exc:
         print(f"lgrhp bag: {exc}", file=sys.stderr)
         return 2
@@ -406,6 +415,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="follow: behind the robot's right; side: fixed, the walk crosses the image; top: from above")
     render.add_argument("--width", type=int, default=960)
     render.add_argument("--height", type=int, default=540)
+    replay = bag_sub.add_parser("replay", help="the run's physics again in one process, with what the controller and "
+                                "MuJoCo do (joint limits, CoP, friction): to trace a fall")
+    replay.add_argument("bag", help="bag folder or .mcap file (recorded with the simulator)")
+    replay.add_argument("--from", dest="from_s", type=float, default=0.0, help="[s] print from this simulated time")
+    replay.add_argument("--until", dest="until_s", type=float, help="[s] stop here (default: after the last step)")
+    replay.add_argument("--every", dest="every_s", type=float, default=0.05, help="[s] print this often")
     bag.set_defaults(func=cmd_bag)
 
     bench = sub.add_parser("bench", help="benchmarks (print tables, write results under benchmarks/)", add_help=False)
