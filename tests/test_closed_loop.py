@@ -114,7 +114,7 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     assert "robot fell: no" in out
     # the recorded plans walked again in one process (./lgrhp bag replay): no fall, every step
     # started, and the diagnostics say where each joint and foot stand
-    from lgrhp_offline.replay import replay
+    from lgrhp_offline.physics import replay
 
     lines = []
     result = replay(bag, from_s=2.0, every_s=0.5, log=lines.append)

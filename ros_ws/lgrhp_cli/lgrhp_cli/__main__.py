@@ -227,7 +227,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
         if args.bag_command == "render":
             return _bag_render(args)
         if args.bag_command == "replay":
-            from lgrhp_offline.replay import replay
+            from lgrhp_offline.physics import replay
 
             result = replay(args.bag, args.until_s, args.from_s, args.every_s)
             if result.fell_at_s is not None:
@@ -341,6 +341,12 @@ def cmd_frontier(args: argparse.Namespace) -> int:
     return frontier_main(args.frontier_args)
 
 
+def cmd_physics(args: argparse.Namespace) -> int:
+    from lgrhp_offline.physics import main as physics_main
+
+    return physics_main(args.physics_args)
+
+
 def cmd_results(args: argparse.Namespace) -> int:
     from lgrhp_offline.results import main as results_main
 
@@ -443,6 +449,9 @@ def main(argv: list[str] | None = None) -> int:
     frontier = sub.add_parser("frontier", help="LG-RHP with the next-step check: episodes against compute (CS2-any)",
                               add_help=False)
     frontier.set_defaults(func=cmd_frontier, frontier_args=[])
+    physics = sub.add_parser("physics", help="held-out terrains walked through planner, controller and MuJoCo in one "
+                             "process (no middleware, no budget): the plans judged by physics", add_help=False)
+    physics.set_defaults(func=cmd_physics, physics_args=[])
     results = sub.add_parser("results", help="rebuild docs/results.md from the committed tables", add_help=False)
     results.set_defaults(func=cmd_results, results_args=[])
 
@@ -455,7 +464,8 @@ def main(argv: list[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
                    "incremental": "incremental_args", "evaluate": "evaluate_args",
-                   "results": "results_args", "binding": "binding_args", "frontier": "frontier_args"}.get(args.command)
+                   "results": "results_args", "binding": "binding_args", "frontier": "frontier_args",
+                   "physics": "physics_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -1,0 +1,33 @@
+"""The loop through physics in one process (lgrhp_offline.physics): a planner's walk on flat
+ground, the batch command's table and its resume."""
+from __future__ import annotations
+
+import json
+
+from lgrhp_core.cycle import ONLINE
+from lgrhp_core.terrain_gen import generate_terrain
+from lgrhp_offline import physics
+
+
+def test_lgrhp_walks_flat_ground_through_physics():
+    lines = []
+    run = physics.walk(generate_terrain("flat", 0), "lgrhp", cycles=3, from_s=1.0, every_s=0.5, log=lines.append)
+    assert run.fell_at_s is None and not run.failed and run.steps == 3, run.lines[-5:]
+    assert [r.cycle for r in run.reports] == [0, 1, 2] and all(r.status == ONLINE for r in run.reports)
+    assert sorted(run.plans) == [0, 1, 2]
+    # the diagnostics: every 0.5 s from 1 s until the robot stood a second after the last step
+    diagnostics = [line for line in lines if "nearest limit" in line]
+    assert len(diagnostics) >= 10 and all(" measured " in line for line in diagnostics)
+    assert run.end_s >= sum(p.executed_duration_s for p in run.plans.values()) + 1.3 + 1.0 - 0.01
+
+
+def test_physics_command_table_and_resume(tmp_path, capsys):
+    args = ["--family", "flat", "--seeds", "0", "--method", "lgrhp", "--cycles", "2", "--workers", "1",
+            "--out", str(tmp_path)]
+    assert physics.main(args) == 0
+    rows = json.loads((tmp_path / "physics.json").read_text())
+    assert len(rows) == 1 and rows[0]["steps_walked"] == 2 and not rows[0]["fell"] and rows[0]["window_end"] == 2
+    assert "| flat | LG-RHP | 1 | 1 | 1 | 0 | 0 |" in (tmp_path / "physics.md").read_text()
+    capsys.readouterr()
+    assert physics.main(args) == 0  # resumed: nothing walked again
+    assert json.loads((tmp_path / "physics.json").read_text()) == rows
