@@ -31,7 +31,7 @@ from lgrhp_controller import native_tick, qp_function
 from lgrhp_controller.qp_terms import contact_rows, torque_rows
 from lgrhp_controller.reference import CentroidalReference
 from lgrhp_core import LEFT, RIGHT
-from lgrhp_core.config import load_config
+from lgrhp_core.config import ConfigError, load_config
 from lgrhp_core.margins import contact_margins
 from lgrhp_core.talos import load_talos
 
@@ -91,9 +91,16 @@ class WholeBodyController:
         # the plans' contact margins (lgrhp_core.margins): the same inset force points and
         # share of the friction pyramid while tracking; the plan's forces are only a reference
         margins = contact_margins(cfg)
-        self.mu = margins.planned_friction_coefficient
+        keep = self.cfg.get("contact_margins", "plan")
+        if keep not in ("plan", "sole"):
+            raise ConfigError(f"controller.contact_margins = {keep!r} is neither 'plan' nor 'sole'")
+        if keep == "plan":
+            self.mu = margins.planned_friction_coefficient
+            self.corners_sole = margins.contact_points_sole(self.talos.foot.corners_sole)
+        else:  # "sole": the whole sole and the whole pyramid
+            self.mu = margins.friction_coefficient
+            self.corners_sole = self.talos.foot.corners_sole.copy()
         self.tau_max = np.array(self.model.effortLimit[6:])
-        self.corners_sole = margins.contact_points_sole(self.talos.foot.corners_sole)
         self.q_posture = self.talos.q_reference.copy()
         self.joint_names = [self.model.names[i] for i in range(2, self.model.njoints)]
         # the QP's model: the full model with the locked joints fixed at the posture

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_bags.reader import BagReader
+from lgrhp_offline.contact_margins import step_starts
 from lgrhp_ros import topics
 
 
@@ -43,17 +44,6 @@ def report_summary(reports: list) -> str:
     if failed:
         lines.append(f"first failure: cycle {failed[0].cycle}: {failed[0].message}")
     return "\n".join(lines)
-
-
-def step_starts(bag: str | Path, topic: str = topics.STEP_START) -> list:
-    """The controller's step boundaries as lgrhp_core.cycle.StepStart, in recording order."""
-    from rclpy.serialization import deserialize_message
-
-    from lgrhp_msgs.msg import StepStart as StepStartMsg
-    from lgrhp_ros.conversions import step_start_from_msg
-
-    return [step_start_from_msg(deserialize_message(m.data, StepStartMsg))
-            for m in BagReader(Path(bag)).messages(topics=[topic])]
 
 
 def loop_summary(bag: str | Path, reports: list | None = None) -> dict:

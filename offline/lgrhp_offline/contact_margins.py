@@ -170,6 +170,19 @@ def _foot_wrench_samples(bag: Path) -> dict[int, list]:
     return out
 
 
+def step_starts(bag: str | Path, topic: str | None = None) -> list:
+    """The controller's step boundaries as lgrhp_core.cycle.StepStart, in recording order."""
+    from rclpy.serialization import deserialize_message
+
+    from lgrhp_bags.reader import BagReader
+    from lgrhp_msgs.msg import StepStart as StepStartMsg
+    from lgrhp_ros import topics
+    from lgrhp_ros.conversions import step_start_from_msg
+
+    return [step_start_from_msg(deserialize_message(m.data, StepStartMsg))
+            for m in BagReader(Path(bag)).messages(topics=[topic or topics.STEP_START])]
+
+
 def executed_plans(bag: Path) -> list[tuple[int, float, object]]:
     """[(cycle, start time [s], Plan)] of the plans the controller executed, in order: a plan
     whose cycle and start time match an EXECUTING step start."""
@@ -178,7 +191,6 @@ def executed_plans(bag: Path) -> list[tuple[int, float, object]]:
     from lgrhp_bags.reader import BagReader
     from lgrhp_core.cycle import EXECUTING
     from lgrhp_msgs.msg import CentroidalPlan
-    from lgrhp_offline.analysis import step_starts
     from lgrhp_ros import topics
     from lgrhp_ros.conversions import PlanMessageError, plan_from_msg, stamp_to_s
 

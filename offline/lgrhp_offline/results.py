@@ -31,6 +31,7 @@ SECTIONS = {
     "binding": ("What binds on the outward large slopes (CS2-any, beyond the paper)", EVALUATION_DIR / "binding_outward.md"),
     "planner": ("Planner benchmark: TO solve time against the budget", BENCHMARK_DIR / "planner_bench.md"),
     "closed-loop": ("Closed loop through the graph (held-out terrains)", BENCHMARK_DIR / "closed_loop.md"),
+    "physics": ("Plans judged by physics: the loop in one process (./lgrhp physics)", BENCHMARK_DIR / "physics" / "README.md"),
     "soak": ("Soak: one graph, many episodes (memory and file descriptors per node)", BENCHMARK_DIR / "soak.md"),
     "soak-sim": ("Soak with the simulator: one closed-loop graph, many episodes", BENCHMARK_DIR / "soak_sim.md"),
     "bags": ("Bag tools against bag size (bag info, bag play)", BENCHMARK_DIR / "bags.md"),

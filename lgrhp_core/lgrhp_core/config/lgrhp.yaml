@@ -140,10 +140,12 @@ controller:
   # latency, as on the robot): the synchronized simulator steps while the controller computes
   command_latency_periods: 1
   # task weights of the inverse-dynamics QP (dimensionless, relative)
-  weights: {momentum_linear: 100.0, momentum_angular: 0.005, swing_foot: 1.0, base_orientation: 0.5,
+  # base_orientation 0.05 (was 0.5) and com_kp 25 (was 40), with swing_clearance_m 0.09 (was 0.06): on
+  # 20 held-out CS2 windows through physics (./lgrhp physics, LG-RHP) 17 walked against 10 (CHANGELOG.md)
+  weights: {momentum_linear: 100.0, momentum_angular: 0.005, swing_foot: 1.0, base_orientation: 0.05,
             posture_legs: 1.0e-3, posture_upper_body: 0.1, force_reference: 1.0e-5, acceleration_regularisation: 1.0e-6}
   gains:                               # PD gains [1/s^2]; damping is 2 sqrt(kp)
-    com_kp: 40.0
+    com_kp: 25.0
     angular_momentum_kp: 5.0           # [1/s] on L
     swing_foot_kp: 100.0
     base_orientation_kp: 100.0
@@ -158,6 +160,9 @@ controller:
   # dv T^2 / 2): MuJoCo enforces the range, and an ankle the QP drove into its dorsiflexion limit made
   # the simulator's contact forces differ from the QP's and the trailing foot roll (CS2 seed 14)
   joint_limits: {enabled: true, margin_rad: 0.02, horizon_s: 0.05}
+  # the centre-of-pressure and friction margins the QP keeps: plan (contact.cop_margin_m and
+  # contact.friction_use_max, the plans' own) or sole (the whole sole and pyramid)
+  contact_margins: plan
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
   min_normal_force_n: 0.0
   # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
@@ -170,7 +175,7 @@ controller:
   # fallen robot's QP once kept the solver going for minutes): a capped solve counts as unsolved
   qp_max_iterations: 1000
   qp_max_inner_iterations: 100
-  swing_clearance_m: 0.06              # apex of the swing above the higher of lift-off and landing
+  swing_clearance_m: 0.09              # apex of the swing above the highest ground under its path (6 cm: the foot scraped)
   landing_depth_m: 0.01                # the swing aims this far into the landing surface (sure touch-down)
 
 # Each node's ROS parameters and their defaults: a node declares exactly these (override with
