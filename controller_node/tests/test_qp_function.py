@@ -145,3 +145,18 @@ def test_joint_limit_rows_keep_a_joint_inside_its_range(wbc):
     dv = out.dv[6 + ankle]
     assert dv >= expected_lower - 1e-6  # the QP decelerates the ankle at least this hard
     assert q[7 + ankle] + T * v[6 + ankle] + 0.5 * T**2 * dv >= lower + m - 1e-6
+
+
+def test_an_unknown_contact_margins_mode_is_refused(monkeypatch):
+    import json
+
+    from lgrhp_core.config import ConfigError, load_config
+
+    monkeypatch.setenv("LGRHP_CONFIG_PATCH", json.dumps({"controller": {"contact_margins": "edges"}}))
+    load_config.cache_clear()
+    try:
+        with pytest.raises(ConfigError, match="controller.contact_margins = 'edges' is neither 'plan' nor 'sole'"):
+            WholeBodyController()
+    finally:
+        monkeypatch.delenv("LGRHP_CONFIG_PATCH")
+        load_config.cache_clear()
