@@ -216,18 +216,13 @@ def table(rows: list[dict], offline: dict) -> str:
 def _margins_text(minima: dict | None) -> str:
     """"12.1 / -0.5 mm (3) | 0.42 / 1.10": the run's smallest CoP margins, planned and measured,
     the step of the measured one, and its largest friction uses (older runs: -)."""
+    from lgrhp_offline.contact_margins import format_mm, format_use
+
     if not minima:
         return "- | -"
-
-    def mm(v):
-        return f"{1000 * v:.1f}" if v == v else "-"
-
-    def use(v):
-        return f"{v:.2f}" if v == v else "-"
-
     step = f" ({minima['worst_cop_cycle']})" if minima.get("worst_cop_cycle", -1) >= 0 else ""
-    return (f"{mm(minima['planned_cop_margin_m'])} / {mm(minima['measured_cop_margin_m'])} mm{step} | "
-            f"{use(minima['planned_friction_use'])} / {use(minima['measured_friction_use'])}")
+    return (f"{format_mm(minima['planned_cop_margin_m'])} / {format_mm(minima['measured_cop_margin_m'])} mm{step} | "
+            f"{format_use(minima['planned_friction_use'])} / {format_use(minima['measured_friction_use'])}")
 
 
 def _short_scheduling(scheduling: str) -> str:
@@ -268,16 +263,18 @@ def totals(rows: list[dict], offline: dict) -> str:
 def _group_margins(minima: list) -> str:
     """The smallest CoP margins and largest friction uses over a group of runs (planned /
     measured), from the runs that recorded them."""
+    from lgrhp_offline.contact_margins import format_mm, format_use
+
     minima = [m for m in minima if m]
     if not minima:
         return "- | -"
 
-    def pick(key, fn, scale, fmt):
+    def pick(key, fn):
         values = [m[key] for m in minima if m[key] == m[key]]
-        return format(scale * fn(values), fmt) if values else "-"
+        return fn(values) if values else float("nan")
 
-    return (f"{pick('planned_cop_margin_m', min, 1000, '.1f')} / {pick('measured_cop_margin_m', min, 1000, '.1f')} mm | "
-            f"{pick('planned_friction_use', max, 1, '.2f')} / {pick('measured_friction_use', max, 1, '.2f')}")
+    return (f"{format_mm(pick('planned_cop_margin_m', min))} / {format_mm(pick('measured_cop_margin_m', min))} mm | "
+            f"{format_use(pick('planned_friction_use', max))} / {format_use(pick('measured_friction_use', max))}")
 
 
 def cpu_table(rows: list[dict]) -> str:

@@ -7,7 +7,7 @@ Definitions (the same for plan and measurement, and the ones the margins in the 
 - **CoP margin** [m]: the distance from the foot's CoP to the nearest edge of its sole
   rectangle (the URDF's box, ``lgrhp_core.talos``), in the sole frame; negative outside.
 - **Friction use**: |f_t| / (mu f_n) of the foot's total force, tangent and normal to its sole,
-  with mu the world's friction coefficient (``contact.friction_coefficient``, MuJoCo's); 1 is
+  with mu the world's friction coefficient (``sim.friction_coefficient``, MuJoCo's); 1 is
   the cone's boundary (the foot slides).
 - A foot counts as **loaded** while its normal force is at least ``LOADED_FRACTION`` of the
   robot's weight (below it the CoP of a foot that is landing or lifting off means nothing); a
@@ -27,11 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from lgrhp_core import LEFT, RIGHT
+from lgrhp_core import FOOT_NAMES, LEFT, RIGHT
 
 #: a foot is loaded from this share of the robot's weight on
 LOADED_FRACTION = 0.1
-FOOT_NAMES = {LEFT: "left", RIGHT: "right"}
 
 
 @dataclass
@@ -212,14 +211,14 @@ def executed_plans(bag: Path) -> list[tuple[int, float, object]]:
 
 def step_margins(bag: str | Path, mu: float | None = None) -> list[StepMargins]:
     """Per executed step, the planned and measured CoP margins and friction uses of the loaded
-    feet (see the module's definitions); ``mu`` defaults to ``contact.friction_coefficient``."""
+    feet (see the module's definitions); ``mu`` defaults to the world's (:func:`world_friction_coefficient`)."""
     from lgrhp_core.config import load_config
     from lgrhp_core.talos import load_talos
 
     bag = Path(bag)
     talos = load_talos()
     mu = world_friction_coefficient() if mu is None else mu
-    half = np.array([talos.foot.length_m / 2, talos.foot.width_m / 2])
+    half = sole_half_size()
     weight_n = talos.mass_kg * 9.81
     wrenches = _foot_wrench_samples(bag)
     ramp_s = float(load_config()["controller"]["force_ramp_s"])
@@ -265,10 +264,10 @@ def margin_minima(rows: list[StepMargins]) -> dict:
 def format_minima(minima: dict) -> str:
     """One line: the run's smallest CoP margins and largest friction uses."""
     cycle = minima["worst_cop_cycle"]
-    return (f"smallest CoP margin [mm]: planned {_mm(minima['planned_cop_margin_m'])}, measured "
-            f"{_mm(minima['measured_cop_margin_m'])}" + (f" (step {cycle})" if cycle >= 0 else "")
-            + f"; largest friction use: planned {_use(minima['planned_friction_use'])}, measured "
-            f"{_use(minima['measured_friction_use'])}")
+    return (f"smallest CoP margin [mm]: planned {format_mm(minima['planned_cop_margin_m'])}, measured "
+            f"{format_mm(minima['measured_cop_margin_m'])}" + (f" (step {cycle})" if cycle >= 0 else "")
+            + f"; largest friction use: planned {format_use(minima['planned_friction_use'])}, measured "
+            f"{format_use(minima['measured_friction_use'])}")
 
 
 def configured_margins() -> dict:
@@ -283,11 +282,13 @@ def configured_margins() -> dict:
             "friction_use_max": float(np.sqrt(2.0) * mu_plan / world_friction_coefficient())}
 
 
-def _mm(v: float) -> str:
+def format_mm(v: float) -> str:
+    """A length [m] in mm with one decimal; '-' for NaN."""
     return f"{1000 * v:.1f}" if np.isfinite(v) else "-"
 
 
-def _use(v: float) -> str:
+def format_use(v: float) -> str:
+    """A friction use with two decimals; '-' for NaN."""
     return f"{v:.2f}" if np.isfinite(v) else "-"
 
 
@@ -297,8 +298,9 @@ def margins_table(rows: list[StepMargins]) -> str:
              "friction use planned | measured |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         where = (f"{FOOT_NAMES[r.measured_cop_foot]}, {r.measured_cop_time_s:.2f}" if r.measured_cop_foot >= 0 else "-")
-        lines.append(f"| {r.cycle} | {r.start_s:.2f} | {_mm(r.planned_cop_margin_m)} | {_mm(r.measured_cop_margin_m)} | "
-                     f"{where} | {_use(r.planned_friction_use)} | {_use(r.measured_friction_use)} |")
+        lines.append(f"| {r.cycle} | {r.start_s:.2f} | {format_mm(r.planned_cop_margin_m)} | "
+                     f"{format_mm(r.measured_cop_margin_m)} | {where} | {format_use(r.planned_friction_use)} | "
+                     f"{format_use(r.measured_friction_use)} |")
     return "\n".join(lines)
 
 

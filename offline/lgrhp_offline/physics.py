@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
+from lgrhp_offline import contact_margins as margins
 
 
 @dataclass
@@ -43,12 +44,12 @@ class PhysicsResult:
     plans: dict = field(default_factory=dict)
 
 
-def _foot_line(name: str, force: np.ndarray, cop: np.ndarray, mu: float) -> str:
-    return (f"{name} {force[2]:.0f} N cop ({1000 * cop[0]:.0f}, {1000 * cop[1]:.0f}) mm "
-            f"use {math.hypot(force[0], force[1]) / force[2] / mu:.2f}")
+def _foot_line(name: str, normal_n: float, cop: np.ndarray, friction_ratio: float, mu: float) -> str:
+    return f"{name} {normal_n:.0f} N cop ({1000 * cop[0]:.0f}, {1000 * cop[1]:.0f}) mm use {friction_ratio / mu:.2f}"
 
 
-def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_height_m: float) -> str:
+def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_height_m: float,
+                sole_half_m: np.ndarray) -> str:
     """One line of what the controller and the simulator do at time t: the QP's status, the CoM
     error (measured - planned) [mm], the QP joint nearest its URDF limit [rad], the torque nearest
     its limit (a share of it), and per loaded foot the measured and the QP's normal force, centre
@@ -64,18 +65,17 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
              f"{err[2]:.0f}) mm; nearest limit {names[near]} {room[near]:.3f} rad; torque {names[busiest]} "
              f"{tau_share[busiest]:.2f}"]
     wrenches = sim.foot_wrenches(in_sole_frame=True)
-    loaded = 0.1 * wbc.weight_n
     for foot in (LEFT, RIGHT):
-        w = wrenches[foot]
-        if w[2] >= loaded:
-            cop = np.array([(-w[4] - sole_height_m * w[0]) / w[2], (w[3] - sole_height_m * w[1]) / w[2]])
-            parts.append(_foot_line(f"{'LR'[foot]} measured", w[:3], cop, mu))
+        measured = margins.measured_foot_series([(t, wrenches[foot])], sole_half_m, sole_height_m, wbc.weight_n)
+        if len(measured.t):  # loaded
+            parts.append(_foot_line(f"{'LR'[foot]} measured", measured.normal_n[0], measured.cop[0],
+                                    measured.friction_ratio[0], mu))
         if foot in out.forces:
             forces_sole = out.forces[foot] @ soles[foot][1]  # (4, 3) in the sole frame
             fz = forces_sole[:, 2].sum()
-            if fz >= loaded:
+            if fz >= margins.LOADED_FRACTION * wbc.weight_n:
                 cop = forces_sole[:, 2] @ wbc.corners_sole[:, :2] / fz
-                parts.append(_foot_line(f"{'LR'[foot]} QP", forces_sole.sum(axis=0), cop, mu))
+                parts.append(_foot_line(f"{'LR'[foot]} QP", fz, cop, math.hypot(*forces_sole.sum(axis=0)[:2]) / fz, mu))
     return " | ".join(parts)
 
 
@@ -93,7 +93,6 @@ class PhysicsLoop:
         from lgrhp_controller.tracking import PlanSchedule
         from lgrhp_controller.tsid import WholeBodyController
         from lgrhp_core.config import load_config
-        from lgrhp_offline.contact_margins import world_friction_coefficient
         from lgrhp_sim.simulator import TalosSim
 
         cfg = load_config()["controller"]
@@ -104,6 +103,7 @@ class PhysicsLoop:
         self.wbc.prepare()
         foot, loop = self.wbc.talos.foot, cfg["loop"]
         self.sole_height_m = foot.sole_to_box_bottom_m
+        self.sole_half_m = margins.sole_half_size()
         self.schedule = PlanSchedule(
             self.wbc.weight_n, foot.sole_to_box_bottom_m, float(cfg["force_ramp_s"]), float(cfg["swing_clearance_m"]),
             terrain, expected_cycles, True, float(loop["standing_budget_s"]), float(loop["fallback_stand_s"]),
@@ -114,7 +114,7 @@ class PhysicsLoop:
         self.latency = int(cfg["command_latency_periods"])
         self.fall_com_error_m = float(cfg["fall_com_error_m"])
         self.final_stand_s = 1.0
-        self.mu = world_friction_coefficient()
+        self.mu = margins.world_friction_coefficient()
 
     def _step_start(self, t: float, ev, q, v, soles: dict):
         from lgrhp_core.cycle import StepStart
@@ -167,7 +167,8 @@ class PhysicsLoop:
             if tick == 0 or len(pending) > self.latency:  # the first state's command also fills the latency
                 sim.set_command(*(pending[0] if tick == 0 else pending.pop(0)), wbc.joint_kp, wbc.joint_kd)
             if out is not None and t >= from_s and tick % every == 0:
-                result.lines.append(diagnostics(t, ref, out, wbc, sim, soles, self.mu, self.sole_height_m))
+                result.lines.append(diagnostics(t, ref, out, wbc, sim, soles, self.mu, self.sole_height_m,
+                                                 self.sole_half_m))
                 log(result.lines[-1])
             error_m = math.dist(com, ref.com_pos_w)
             if error_m > self.fall_com_error_m:  # the controller's criterion, as in the graph
@@ -240,11 +241,9 @@ def replay(bag: str | Path, until_s: float | None = None, from_s: float = 0.0, e
     the replay does not plan again: it follows the run for a few steps (a fall's), not a whole
     episode. Diagnostics every ``every_s`` from ``from_s``; stops at ``until_s`` (default: the
     last executed plan's end + 1 s)."""
-    from lgrhp_offline.contact_margins import executed_plans
-
     bag = Path(bag)
     terrain = bag_terrain(bag)
-    plans = executed_plans(bag)
+    plans = margins.executed_plans(bag)
     if not plans:
         raise ValueError(f"{bag}: no executed plan recorded (a run without the controller?)")
     end_s = until_s if until_s is not None else plans[-1][1] + plans[-1][2].executed_duration_s + 1.0
