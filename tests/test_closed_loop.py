@@ -175,13 +175,15 @@ def _communicate(proc, timeout_s=600) -> str:
 
 def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     """A lateral push on the base just before step 1 starts: the cycle planned from that step
-    start (cycle 2) starts off plan 1's end by the deviation measured then, and Talos walks on."""
+    start (cycle 2) starts off plan 1's end by the deviation measured then, as the controller's CoM
+    feedback will have left it at step 1's end, and Talos walks on."""
     from rclpy.serialization import deserialize_message
 
     from lgrhp_bags.reader import BagReader
     from lgrhp_core.cycle import EXECUTING
     from lgrhp_msgs.msg import CentroidalPlan, CycleStart
     from lgrhp_offline.analysis import step_starts, tracking_summary
+    from lgrhp_planner.online import propagated_deviation
     from lgrhp_ros.conversions import cycle_start_from_msg, plan_from_msg
 
     # LG-RHP: its cycles take a tenth of their budget, so the steps start on time even on a busy machine
@@ -205,7 +207,8 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     start2 = starts[2]
     assert start2.stamp_s == pytest.approx(pushed.stamp_s) and start2.deviation_scale > 0.5
     moved = start2.x0[0:6] - plan1.state(plan1.executed_end_knot)[0:6]
-    np.testing.assert_allclose(moved, start2.deviation_scale * deviation, atol=1e-9)
+    carried = propagated_deviation(deviation, plan1.executed_duration_s)  # what the controller's CoM PD leaves
+    np.testing.assert_allclose(moved, start2.deviation_scale * carried, atol=1e-9)
     np.testing.assert_allclose(plans[2].state(0)[0:6], start2.x0[0:6], atol=1e-6)  # planned from it
     summary = tracking_summary(bag)
     assert summary["steps_walked"] == 4 and not summary["fell"]

@@ -13,6 +13,14 @@ time). So it judges the plans by physics alone, for any method, also those too s
 graph (the 3-step-PH ground truth), and a result here that the graph does not reproduce is
 the graph's timing.
 
+Outcomes are sensitive: two runs of one window in two processes have differed by rounding at
+the last bit in the controller's tick after about 1.8 s, and from then on the two walks differ;
+a window that walks in one run can fall in the next (seen on CS2 seed 34: 3, 8 and 12 of 12
+steps). A single run per window therefore samples a walk probability. ``--trials N`` runs each
+window N times: trial 0 as is, trial k > 0 with the base starting at a small random velocity
+(:data:`TRIAL_BASE_SPEED_MPS` per horizontal axis, seeded by k), below what the state estimate
+of a real robot resolves. The table gives per window how many trials walked it.
+
 ``./lgrhp bag replay`` uses the same loop with a bag's recorded plans instead of a planner.
 """
 from __future__ import annotations
@@ -26,6 +34,10 @@ import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_offline import contact_margins as margins
+
+
+#: [m/s] the standard deviation of the initial base velocity (x, y) of trials k > 0
+TRIAL_BASE_SPEED_MPS = 0.002
 
 
 @dataclass
@@ -89,7 +101,7 @@ class PhysicsLoop:
     ``expected_cycles`` steps. :meth:`run` calls ``source(event, step_start)`` at every boundary
     that asks for a cycle (see :data:`PlanSource`)."""
 
-    def __init__(self, terrain, expected_cycles: int) -> None:
+    def __init__(self, terrain, expected_cycles: int, trial: int = 0) -> None:
         from lgrhp_controller.tracking import PlanSchedule
         from lgrhp_controller.tsid import WholeBodyController
         from lgrhp_core.config import load_config
@@ -98,6 +110,10 @@ class PhysicsLoop:
         cfg = load_config()["controller"]
         self.terrain = terrain
         self.sim = TalosSim(terrain)
+        if trial > 0:  # a nudge below what a state estimate resolves (see the module doc)
+            q, v = self.sim.state()
+            v[0:2] += np.random.default_rng(trial).normal(0.0, TRIAL_BASE_SPEED_MPS, 2)
+            self.sim.reset(q, v)
         self.wbc = WholeBodyController()
         self.wbc.tick_mode = "python"  # the QP's forces are read from its solution
         self.wbc.prepare()
@@ -267,10 +283,11 @@ def bag_terrain(bag: Path):
 
 def walk(terrain, method: str = "lgrhp", prediction_steps: int = 1, cycles: int | None = None,
          checkpoints: Path | None = None, from_s: float = np.inf, every_s: float = 0.05,
-         log: Callable[[str], None] = print) -> PhysicsResult:
+         log: Callable[[str], None] = print, trial: int = 0) -> PhysicsResult:
     """Walk ``cycles`` steps of ``terrain`` (default: its episode) with ``method`` (``lgrhp``: the
     oracle of the terrain's family from ``checkpoints``; ``baseline``: ``prediction_steps`` steps
-    of PH; the ground truth is the baseline with 3) through :class:`PhysicsLoop`."""
+    of PH; the ground truth is the baseline with 3) through :class:`PhysicsLoop` (``trial``: see
+    the module doc)."""
     from lgrhp_core.methods import LGRHP
     from lgrhp_planner.rhp import RhpLoop
     from lgrhp_planner.to.formulation import baseline, lgrhp
@@ -289,7 +306,7 @@ def walk(terrain, method: str = "lgrhp", prediction_steps: int = 1, cycles: int 
         provider = oracle_provider(oracle, terrain)
     form = lgrhp() if method == LGRHP else baseline(prediction_steps)
     loop = RhpLoop(form, objective_provider=provider, online=False)
-    physics = PhysicsLoop(terrain, cycles)
+    physics = PhysicsLoop(terrain, cycles, trial)
     result = PhysicsResult(None, 0, 0.0)
     source = planner_source(physics.schedule, terrain, loop, result, log)
     run = physics.run(source, until_s=1e9, from_s=from_s, every_s=every_s, log=log)
@@ -299,21 +316,22 @@ def walk(terrain, method: str = "lgrhp", prediction_steps: int = 1, cycles: int 
 
 def episode_task(task: tuple) -> dict:
     """One terrain walked through physics (a worker's task): ``(family, seed, method,
-    prediction_steps, checkpoints, cycles)`` -> its row (see :func:`main`)."""
+    prediction_steps, checkpoints, cycles, trial)`` -> its row (see :func:`main`)."""
     import os
     import time
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
 
-    family, seed, method, steps, checkpoints, cycles = task
+    family, seed, method, steps, checkpoints, cycles, trial = task
     terrain = generate_terrain(family, seed)
     first, length = episode_window(terrain)
     t0 = time.perf_counter()
     run = walk(terrain, method, steps, cycles, checkpoints=Path(checkpoints) if checkpoints else None,
-               log=lambda _line: None)
+               log=lambda _line: None, trial=trial)
     walked = run.steps - (run.fell_at_s is not None or bool(run.failed))  # the step in progress was not walked
-    return {"family": family, "seed": seed, "terrain": terrain.name, "method": method, "prediction_steps": steps,
+    return {"family": family, "seed": seed, "trial": trial, "terrain": terrain.name, "method": method,
+            "prediction_steps": steps,
             "steps_walked": max(walked, 0),
             "episode_steps": min(cycles or terrain.episode_steps, terrain.episode_steps, len(terrain.sequence) - 2),
             "window_end": min(first + length, cycles or first + length),
@@ -322,24 +340,38 @@ def episode_task(task: tuple) -> dict:
             "failed_cycles": sum(r.status_name == "FAILED" for r in run.reports), "wall_s": time.perf_counter() - t0}
 
 
+def _window_walked(row: dict) -> bool:
+    return row["steps_walked"] >= row["window_end"]
+
+
 def table(rows: list[dict]) -> str:
-    """Markdown: per family and method, windows walked and falls; then every run."""
-    lines = ["| family | method | runs | window walked | whole episode walked | fell | failed cycles |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    """Markdown: per family and method, windows walked and falls over all runs (a window with N
+    trials counts N times) and the windows every trial walked; then per window its trials."""
+    lines = ["| family | method | windows | trials | runs | window walked | whole episode walked | fell | "
+             "windows walked in every trial | failed cycles |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups: dict = {}
     for r in rows:
-        groups.setdefault((r["family"], _method_name(r)), []).append(r)
-    for (family, method), rs in sorted(groups.items()):
-        lines.append(f"| {family} | {method} | {len(rs)} | {sum(r['steps_walked'] >= r['window_end'] for r in rs)} | "
-                     f"{sum(r['steps_walked'] >= r['episode_steps'] for r in rs)} | {sum(r['fell'] for r in rs)} | "
+        groups.setdefault((r["family"], _method_name(r)), {}).setdefault(r["seed"], []).append(r)
+    for (family, method), windows in sorted(groups.items()):
+        rs = [r for trials in windows.values() for r in trials]
+        n_trials = sorted({len(t) for t in windows.values()})
+        lines.append(f"| {family} | {method} | {len(windows)} | {'/'.join(map(str, n_trials))} | {len(rs)} | "
+                     f"{sum(map(_window_walked, rs))} | {sum(r['steps_walked'] >= r['episode_steps'] for r in rs)} | "
+                     f"{sum(r['fell'] for r in rs)} | {sum(all(map(_window_walked, t)) for t in windows.values())} | "
                      f"{sum(r['failed_cycles'] for r in rs)} |")
-    lines += ["", "| terrain | method | steps walked | window (to step) | fell at [s] | failed cycles | wall [s] |",
+    lines += ["", "| terrain | method | trials walking the window (to step) | steps walked per trial | "
+              "fell at [s] | failed cycles | wall [s] |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
-    for r in sorted(rows, key=lambda r: (r["family"], _method_name(r), r["seed"])):
-        fell = f"{r['fell_at_s']:.2f}" if r["fell"] else "-"
-        lines.append(f"| {r['terrain']} | {_method_name(r)} | {r['steps_walked']}/{r['episode_steps']} | "
-                     f"{'walked' if r['steps_walked'] >= r['window_end'] else 'no'} ({r['window_end']}) | {fell} | "
-                     f"{r['failed_cycles']} | {r['wall_s']:.0f} |")
+    for (family, method), windows in sorted(groups.items()):
+        for seed in sorted(windows):
+            trials = sorted(windows[seed], key=lambda r: r.get("trial", 0))
+            first = trials[0]
+            fell = ", ".join(f"{r['fell_at_s']:.2f}" if r["fell"] else "-" for r in trials)
+            lines.append(f"| {first['terrain']} | {method} | {sum(map(_window_walked, trials))}/{len(trials)} "
+                         f"({first['window_end']}) | {', '.join(str(r['steps_walked']) for r in trials)} of "
+                         f"{first['episode_steps']} | {fell} | {sum(r['failed_cycles'] for r in trials)} | "
+                         f"{sum(r['wall_s'] for r in trials):.0f} |")
     return "\n".join(lines)
 
 
@@ -369,6 +401,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--prediction-steps", type=int, default=2, help="the baseline's PH (3: the ground truth)")
     parser.add_argument("--checkpoints", type=Path, help="the oracles' folder (default: the committed ones)")
     parser.add_argument("--cycles", type=int, help="walk this many steps (default: the episode)")
+    parser.add_argument("--trials", type=int, default=1,
+                        help="runs per window: trial 0 as is, the others nudged (see the module doc)")
     parser.add_argument("--out", type=Path, required=True, help="folder of physics.json and physics.md")
     add_executor_arguments(parser, os.cpu_count() or 1)
     args = parser.parse_args(argv)
@@ -376,9 +410,11 @@ def main(argv: list[str] | None = None) -> int:
     store = args.out / "physics.json"
     rows = json.loads(store.read_text()) if store.exists() else []
     steps = args.prediction_steps if args.method != "lgrhp" else 1
-    have = {(r["family"], r["seed"], r["method"], r["prediction_steps"]) for r in rows}
-    tasks = [(args.family, s, args.method, steps, str(args.checkpoints) if args.checkpoints else None, args.cycles)
-             for s in args.seeds if (args.family, s, args.method, steps) not in have]
+    if args.trials < 1:
+        parser.error(f"--trials must be at least 1, got {args.trials}")
+    have = {(r["family"], r["seed"], r["method"], r["prediction_steps"], r.get("trial", 0)) for r in rows}
+    tasks = [(args.family, s, args.method, steps, str(args.checkpoints) if args.checkpoints else None, args.cycles, k)
+             for k in range(args.trials) for s in args.seeds if (args.family, s, args.method, steps, k) not in have]
     for row in tqdm(make_executor(args.workers, args.scheduler, spawn=True).map_unordered(episode_task, tasks),
                     total=len(tasks), desc="physics runs", unit="run"):
         rows.append(row)

@@ -21,13 +21,30 @@ def test_lgrhp_walks_flat_ground_through_physics():
     assert run.end_s >= sum(p.executed_duration_s for p in run.plans.values()) + 1.3 + 1.0 - 0.01
 
 
-def test_physics_command_table_and_resume(tmp_path, capsys):
+def test_physics_command_table_trials_and_resume(tmp_path, capsys):
     args = ["--family", "flat", "--seeds", "0", "--method", "lgrhp", "--cycles", "2", "--workers", "1",
             "--out", str(tmp_path)]
     assert physics.main(args) == 0
     rows = json.loads((tmp_path / "physics.json").read_text())
     assert len(rows) == 1 and rows[0]["steps_walked"] == 2 and not rows[0]["fell"] and rows[0]["window_end"] == 2
-    assert "| flat | LG-RHP | 1 | 1 | 1 | 0 | 0 |" in (tmp_path / "physics.md").read_text()
+    assert rows[0]["trial"] == 0
+    # family, method, windows, trials, runs, window walked, episodes, fell, walked in every trial, failed cycles
+    assert "| flat | LG-RHP | 1 | 1 | 1 | 1 | 1 | 0 | 1 | 0 |" in (tmp_path / "physics.md").read_text()
     capsys.readouterr()
     assert physics.main(args) == 0  # resumed: nothing walked again
     assert json.loads((tmp_path / "physics.json").read_text()) == rows
+    assert physics.main(args + ["--trials", "2"]) == 0  # only the second trial is walked
+    rows2 = json.loads((tmp_path / "physics.json").read_text())
+    assert rows2[0] == rows[0] and [r["trial"] for r in rows2] == [0, 1]
+    text = (tmp_path / "physics.md").read_text()
+    assert "| flat | LG-RHP | 1 | 2 | 2 | 2 | 2 | 0 | 1 | 0 |" in text and "| 2/2 (2) | 2, 2 of 2 |" in text
+
+
+def test_a_trial_nudges_the_start_and_trial_0_does_not():
+    terrain = generate_terrain("flat", 0)
+    still = physics.PhysicsLoop(terrain, 2).sim.state()[1]
+    nudged = [physics.PhysicsLoop(terrain, 2, trial=k).sim.state()[1] for k in (1, 1, 2)]
+    assert not still[0:2].any()
+    assert 0 < abs(nudged[0][0:2]).max() < 5 * physics.TRIAL_BASE_SPEED_MPS
+    assert (nudged[0] == nudged[1]).all() and (nudged[0] != nudged[2]).any()  # seeded by the trial
+    assert (nudged[0][2:] == still[2:]).all()

@@ -9,10 +9,16 @@ step k, t_k + duration of step k, which is its deadline. At t_k both feet are on
   measured sole, brought down to its surface's plane;
 - the foot that lands in step k starts at plan k's landing (it is still to land);
 - the CoM position and velocity at the end of step k are plan k's corrected by the deviation
-  measured at t_k:  c(k+1, 0) = c_k(T_k) + (c_measured(t_k) - c_k(0)), the same for c_dot. The
-  whole deviation is carried over (the controller's feedback removes part of it during step k;
-  the next measurement corrects the rest), as far as the TO's kinematic polytopes allow: the
-  deviation is scaled down (``deviation_scale`` < 1) where it would put the start CoM, or where
+  measured at t_k as the controller's CoM feedback leaves it after the step's duration T_k: the
+  controller tracks c_k with a critically damped PD (``controller.gains.com_kp``), under which a
+  deviation (e, e_dot) decays as (e + (e_dot + w e) t) exp(-w t), w = sqrt(kp)
+  (:func:`tracking_error_decay`), so c(k+1, 0) = c_k(T_k) + Phi(T_k) (c_measured(t_k) - c_k(0))
+  per axis, for c and c_dot together. Carrying the whole deviation over instead put every start
+  a few cm off the state the robot reached: the controller had removed the deviation by the
+  step's end, the next step's reference jumped by it, and the deviation measured at the next
+  boundary was the same jump with the opposite sign (3-4 cm at every step boundary of a CS2
+  window, alternating). The propagated deviation is carried as far as the TO's kinematic
+  polytopes allow: it is scaled down (``deviation_scale`` < 1) where it would put the start CoM, or where
   its velocity takes it in ``LOOKAHEAD_S``, less than ``POLYTOPE_MARGIN_M`` inside the polytope of
   either foot. The polytopes are a convex inner set of what Talos reaches; a start beyond them
   leaves the TO no feasible first knots (the knots right after the start are fixed by it);
@@ -62,14 +68,41 @@ def foothold_from_sole(sole_pos_w: np.ndarray, sole_rot_w: np.ndarray, surface) 
     return p - (n @ p - surface.offset_m) * n
 
 
-def predicted_state(plan: Plan, measured_x: np.ndarray, limits=None) -> tuple[np.ndarray, float]:
+@functools.lru_cache(maxsize=1)
+def _com_kp() -> float:
+    from lgrhp_core.config import load_config
+
+    return float(load_config()["controller"]["gains"]["com_kp"])
+
+
+def tracking_error_decay(duration_s: float, com_kp: float | None = None) -> np.ndarray:
+    """Phi (2, 2): [e, e_dot](t) = Phi [e, e_dot](0) of a CoM tracking error under the controller's
+    critically damped PD, e_ddot = -kp e - 2 sqrt(kp) e_dot (``com_kp`` [1/s^2], default
+    ``controller.gains.com_kp``), after ``duration_s`` [s]; per axis."""
+    w = np.sqrt(_com_kp() if com_kp is None else com_kp)
+    t = float(duration_s)
+    return np.exp(-w * t) * np.array([[1.0 + w * t, t], [-w * w * t, 1.0 - w * t]])
+
+
+def propagated_deviation(deviation: np.ndarray, duration_s: float, com_kp: float | None = None) -> np.ndarray:
+    """(6,): a CoM deviation [c - c_ref, c_dot - c_ref_dot] (6,) after ``duration_s`` of the
+    controller's CoM feedback (:func:`tracking_error_decay`, per axis)."""
+    phi = tracking_error_decay(duration_s, com_kp)
+    dev = np.asarray(deviation, float)
+    return np.r_[phi[0, 0] * dev[0:3] + phi[0, 1] * dev[3:6], phi[1, 0] * dev[0:3] + phi[1, 1] * dev[3:6]]
+
+
+def predicted_state(plan: Plan, measured_x: np.ndarray, limits=None, com_kp: float | None = None
+                    ) -> tuple[np.ndarray, float]:
     """(x(k+1, 0) (9,), scale): the plan's executed-step end state, its CoM position and velocity
     moved by ``scale`` times the measured deviation from the plan's start state (measured_x (9,)
-    at the plan's start). ``limits``: [(A (m, 3), b (m,))] half-spaces A c <= b the start CoM and
-    its lookahead must keep (:func:`polytope_halfspaces`); scale is the largest in [0, 1] that
-    keeps them (1 without limits)."""
+    at the plan's start) as the controller's CoM feedback leaves it at the step's end
+    (:func:`tracking_error_decay` over the plan's executed duration). ``limits``: [(A (m, 3),
+    b (m,))] half-spaces A c <= b the start CoM and its lookahead must keep
+    (:func:`polytope_halfspaces`); scale is the largest in [0, 1] that keeps them (1 without limits)."""
     x = plan.state(plan.executed_end_knot)
-    dev = np.asarray(measured_x, float)[0:6] - plan.state(0)[0:6]
+    dev = propagated_deviation(np.asarray(measured_x, float)[0:6] - plan.state(0)[0:6], plan.executed_duration_s,
+                               com_kp)
     scale = 1.0
     for a, b in limits or []:
         for c, dc in ((x[0:3], dev[0:3]), (x[0:3] + LOOKAHEAD_S * x[3:6], dev[0:3] + LOOKAHEAD_S * dev[3:6])):

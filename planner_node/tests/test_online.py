@@ -9,7 +9,7 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.cycle import EXECUTING, FAILED, ONLINE, STANDING, TIMEOUT, StepStart
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_planner.online import StartError, polytope_halfspaces, predicted_state, start_from_step
+from lgrhp_planner.online import StartError, polytope_halfspaces, predicted_state, start_from_step, tracking_error_decay
 from lgrhp_planner.rhp import RhpLoop
 from lgrhp_planner.to.formulation import baseline
 
@@ -44,14 +44,23 @@ def test_the_measured_deviation_moves_the_next_start(first_plan):
     soles = {swing: _sole(start.foot_pos_w[swing] + [0.01, 0.005, 0.0]), stance: _sole(start.foot_pos_w[stance])}
     nxt = start_from_step(_step(EXECUTING, 1, measured, soles, dict(start.foot_surface_ids)), TERRAIN, plan)
     end = plan.state(plan.executed_end_knot)
-    # the rule itself: the whole deviation of c and c_dot, none of L
+    # the rule itself: the deviation of c and c_dot as the controller's CoM PD leaves it at the
+    # step's end, none of L
+    phi = tracking_error_decay(plan.executed_duration_s)
+    carried = np.r_[phi[0, 0] * deviation[0:3] + phi[0, 1] * deviation[3:6],
+                    phi[1, 0] * deviation[0:3] + phi[1, 1] * deviation[3:6]]
     x0, scale = predicted_state(plan, measured)
     assert scale == 1.0
-    np.testing.assert_allclose(x0[0:6], end[0:6] + deviation[0:6], atol=1e-12)
+    np.testing.assert_allclose(x0[0:6], end[0:6] + carried, atol=1e-12)
     np.testing.assert_allclose(x0[6:9], end[6:9], atol=1e-12)
+    # without feedback (kp = 0) the whole position deviation, and the velocity's drift, remain
+    x0_open, _ = predicted_state(plan, measured, com_kp=0.0)
+    duration = plan.executed_duration_s
+    np.testing.assert_allclose(x0_open[0:6] - end[0:6], np.r_[deviation[0:3] + duration * deviation[3:6], deviation[3:6]],
+                               atol=1e-12)
     # in the cycle start, as far as the kinematic polytopes allow
     assert 0.0 <= nxt.deviation_scale <= 1.0
-    np.testing.assert_allclose(nxt.x0[0:6], end[0:6] + nxt.deviation_scale * deviation[0:6], atol=1e-12)
+    np.testing.assert_allclose(nxt.x0[0:6], end[0:6] + nxt.deviation_scale * carried, atol=1e-12)
     np.testing.assert_allclose(nxt.x0[6:9], end[6:9], atol=1e-12)
     # the foot that swings next starts where it is (on its surface), the landing foot at the plan's landing
     np.testing.assert_allclose(nxt.foot_pos_w[swing], start.foot_pos_w[swing] + [0.01, 0.005, 0.0], atol=1e-9)
@@ -70,7 +79,7 @@ def test_a_deviation_beyond_the_kinematic_polytopes_is_scaled_down(first_plan):
     surfaces[stance] = int(plan.foot_surface_ids[2])
     limits = [polytope_halfspaces(f, feet[f], TERRAIN.surface(surfaces[f])) for f in (LEFT, RIGHT)]
     big = np.r_[0.0, 0.0, -0.4, np.zeros(6)]  # the CoM 40 cm lower: outside every polytope
-    x0, scale = predicted_state(plan, plan.state(0) + big, limits)
+    x0, scale = predicted_state(plan, plan.state(0) + big, limits, com_kp=0.0)  # the deviation kept whole
     assert 0.0 <= scale < 1.0
     end = plan.state(plan.executed_end_knot)
     np.testing.assert_allclose(x0[0:6], end[0:6] + scale * big[0:6])
@@ -145,3 +154,19 @@ def test_the_predicted_start_puts_the_feet_where_the_plans_put_them(first_plan):
     np.testing.assert_allclose(nxt.x0[0:6], measured[0:6])
     np.testing.assert_allclose(nxt.foot_pos_w[swing], plan.foot_pos_w[1])
     np.testing.assert_allclose(nxt.foot_pos_w[stance], plan.foot_pos_w[2])
+
+
+@pytest.mark.parametrize("kp", [4.0, 25.0, 100.0])
+def test_the_tracking_error_decay_is_the_pd_s_solution(kp):
+    """Phi(t) against the critically damped PD e_ddot = -kp e - 2 sqrt(kp) e_dot integrated
+    numerically (scipy), from a position and a velocity error."""
+    from scipy.integrate import solve_ivp
+
+    def pd(_t, y):
+        return [y[1], -kp * y[0] - 2 * np.sqrt(kp) * y[1]]
+
+    for e0 in ([0.03, 0.0], [0.0, 0.2], [-0.02, 0.1]):
+        for t in (0.3, 1.0, 1.7):
+            numeric = solve_ivp(pd, (0.0, t), e0, rtol=1e-10, atol=1e-12).y[:, -1]
+            np.testing.assert_allclose(tracking_error_decay(t, kp) @ e0, numeric, atol=1e-8)
+    np.testing.assert_allclose(tracking_error_decay(0.0, kp), np.eye(2))
