@@ -35,7 +35,6 @@ import numpy as np
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_offline import contact_margins as margins
 
-
 #: [m/s] the standard deviation of the initial base velocity (x, y) of trials k > 0
 TRIAL_BASE_SPEED_MPS = 0.002
 
