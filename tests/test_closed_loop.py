@@ -5,6 +5,7 @@ previous step executes, deadlines enforced in simulated time, the fallback, the 
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import signal
 import subprocess
@@ -66,7 +67,8 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
     from lgrhp_core.cycle import EXECUTING, STANDING
     from lgrhp_offline.analysis import bag_report, loop_summary, step_starts, tracking_summary
 
-    proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "3")  # LG-RHP: on time on a busy machine too
+    # LG-RHP: on time on a busy machine too
+    proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "3", "--summary-json", str(tmp_path / "summary.json"))
     try:
         out, _ = proc.communicate(timeout=600)
     finally:
@@ -75,6 +77,24 @@ def test_three_step_walk_on_flat_ground_through_the_graph(tmp_path):
             proc.wait(timeout=60)
     assert proc.returncode == 0, out
     bag = tmp_path / "bags" / "walk"
+    # the run's domain is named in its first line; the JSON summary says what the text says
+    domain = re.search(r"ROS domain id (\d+) \(ROS_DOMAIN_ID=\1", out.splitlines()[0])
+    assert domain, out.splitlines()[:2]
+
+    def no_nan(token):
+        raise AssertionError(f"{token} in the JSON summary")
+
+    summary_json = json.loads((tmp_path / "summary.json").read_text(), parse_constant=no_nan)
+    assert summary_json["schema"] == 1 and summary_json["verdict"] == "succeeded" and summary_json["exit_status"] == 0
+    assert summary_json["domain_id"] == int(domain.group(1)) and summary_json["bag"] == str(bag)
+    assert summary_json["cycles"] | {"compute_over_budget_mean": 0, "compute_over_budget_max": 0} == {
+        "asked": 3, "planned": 3, "online": 3, "timeout": 0, "failed": 0,
+        "compute_over_budget_mean": 0, "compute_over_budget_max": 0}
+    assert 0 < summary_json["cycles"]["compute_over_budget_max"] < 1
+    assert (summary_json["steps_walked"], summary_json["executed_steps"], summary_json["fallbacks"],
+            summary_json["fell"]) == (3, 3, 0, False)
+    assert 0 < summary_json["tracking"]["com_rms_m"] < 0.03 and summary_json["real_time_factor"] > 0
+    assert summary_json["terrain"] == {"family": "flat", "seed": 0} and summary_json["method"] == "lgrhp"
     info = bag_info(bag)
     assert not info.truncated
     assert info.topics["/lgrhp/plan"].count == 3 and info.topics["/lgrhp/cycle_report"].count == 3
@@ -212,6 +232,23 @@ def test_a_push_moves_the_next_start_by_the_measured_amount(tmp_path):
     np.testing.assert_allclose(plans[2].state(0)[0:6], start2.x0[0:6], atol=1e-6)  # planned from it
     summary = tracking_summary(bag)
     assert summary["steps_walked"] == 4 and not summary["fell"]
+
+
+def test_a_fall_is_the_run_s_verdict_in_text_json_and_exit_status(tmp_path):
+    """A push Talos cannot take (800 N sideways for 0.1 s while it walks): the controller stops on
+    its fall criterion, and the summary, its JSON and the exit status all say the robot fell."""
+    summary_path = tmp_path / "summary.json"
+    proc = _run(tmp_path, "--method", "lgrhp", "--cycles", "4", "--push-at", "2.0", "--push-force", "0", "800", "0",
+                "--summary-json", str(summary_path))
+    out = _communicate(proc)
+    assert proc.returncode == 1, out
+    assert "the robot fell (CoM" in (tmp_path / "run" / "logs" / "controller.log").read_text()
+    assert "robot fell: YES" in out and "run FAILED: the robot fell" in out, out
+    assert "nan" not in out.split("robot fell: YES")[1].split("\n")[0], out  # no "real-time factor nan"
+    summary = json.loads(summary_path.read_text())
+    assert summary["verdict"] == "failed" and summary["fell"] is True and summary["exit_status"] == 1
+    assert "the robot fell" in summary["problems"] and summary["steps_walked"] < 4
+    assert summary["tracking"]["com_max_m"] > 0.2  # the fall's own sample reached the bag
 
 
 def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_path):

@@ -117,6 +117,23 @@ def test_run_refuses_to_overwrite_an_existing_bag(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_run_refuses_a_domain_id_out_of_range_or_in_use(tmp_path):
+    """--domain-id outside 0-101, or one another run holds, stops ./lgrhp run before anything starts."""
+    from lgrhp_ros.env import DomainIdLease
+
+    def run(domain_id: int):
+        return subprocess.run([str(REPO / "lgrhp"), "run", "--family", "flat", "--method", "baseline", "--domain-id",
+                               str(domain_id), "--output-dir", str(tmp_path / "bags"), "--run-dir", str(tmp_path / "run")],
+                              capture_output=True, text=True, timeout=120)
+
+    out = run(150)
+    assert out.returncode == 2 and "--domain-id 150 is outside 0-101" in out.stderr, out.stderr
+    with DomainIdLease() as held:  # a running graph's lease
+        out = run(held.domain_id)
+    assert out.returncode == 2 and f"ROS domain id {held.domain_id} is in use" in out.stderr, out.stderr
+    assert not (tmp_path / "run").exists()
+
+
 def test_the_shared_memory_of_a_killed_node_is_removed(processes, ros_env):
     """A node killed with SIGKILL cannot remove its Fast DDS segment from /dev/shm;
     clean_shared_memory (run after every graph run and test session) does."""

@@ -44,6 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -64,6 +65,9 @@ from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics, wire
 from lgrhp_ros.executor import lean_node_options
 from lgrhp_ros.runtime import OBSERVER_NODES, RECORDER_NODE, declare_parameters, run_node, subscriber_names, use_realtime_priority
+
+#: [s] how long a fallen robot's controller waits for the recorder to acknowledge the fall's sample
+FALL_ACK_TIMEOUT_S = 2.0
 
 
 class MeasuredState(NamedTuple):
@@ -311,6 +315,11 @@ class Controller(Node):
         if fell:
             self.get_logger().error(f"t = {t:.3f} s: the robot fell (CoM {com_error_m:.2f} m "
                                     f"from its reference); stopping")
+            # the run's verdict is read from the bag: the fall's sample must reach the recorder
+            # before this node stops (without the wait a summary once said "robot fell: no")
+            if not self.pub_track.wait_for_all_acked(Duration(seconds=FALL_ACK_TIMEOUT_S)):
+                self.get_logger().warning(f"the fall's tracking sample was not acknowledged within "
+                                          f"{FALL_ACK_TIMEOUT_S} s")
             raise SystemExit(0)
         self._check_done(t)
 

@@ -17,9 +17,14 @@ from pathlib import Path
 DOMAIN_ID_RANGE = range(1, 200)
 
 
+class DomainIdInUse(RuntimeError):
+    """The domain id asked for is leased by another run (a running graph or test)."""
+
+
 class DomainIdLease:
     """Holds an exclusive, machine-wide lease on a ROS domain id (an flock'ed file) until
-    released or the process exits. Use as a context manager or call ``release()``."""
+    released or the process exits. Use as a context manager or call ``release()``.
+    ``preferred``: that id or :class:`DomainIdInUse`; default: a free one of ``DOMAIN_ID_RANGE``."""
 
     def __init__(self, preferred: int | None = None) -> None:
         self._fd: int | None = None
@@ -39,6 +44,9 @@ class DomainIdLease:
                 continue
             self.domain_id, self._fd = domain_id, fd
             return
+        if preferred is not None:
+            raise DomainIdInUse(f"ROS domain id {preferred} is in use by another run on this machine (its lease "
+                                f"{lock_dir / f'{preferred}.lock'} is held): choose another, or leave it to the launcher")
         raise RuntimeError(f"no free ROS domain id among {candidates[0]}..{candidates[-1]}")
 
     def release(self) -> None:

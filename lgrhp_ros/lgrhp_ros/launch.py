@@ -1,6 +1,7 @@
 """Running the node graph through ros_ws/launch_graph.sh, with a run's own domain id."""
 from __future__ import annotations
 
+import contextlib
 import os
 import shlex
 import subprocess
@@ -37,11 +38,12 @@ class GraphRun:
 
 
 def launch(nodes: dict[str, str], run_dir: Path, duration_s: float | None = None,
-           on_poll: Callable[[], None] | None = None) -> GraphRun:
+           on_poll: Callable[[], None] | None = None, lease: DomainIdLease | None = None) -> GraphRun:
     """Run the launcher in the foreground with ``nodes`` ({name: command line}); ``on_poll()`` is
-    called every 0.2 s while it runs (e.g. to show the nodes' progress)."""
+    called every 0.2 s while it runs (e.g. to show the nodes' progress). ``lease``: the run's
+    domain id, held by the caller (default: a free one, leased for the run)."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    with DomainIdLease() as lease:
+    with contextlib.nullcontext(lease) if lease is not None else DomainIdLease() as lease:
         cmd = [str(repo_root() / "ros_ws" / "launch_graph.sh"), "--run-dir", str(run_dir),
                "--domain-id", str(lease.domain_id)]
         if duration_s is not None:

@@ -1,6 +1,7 @@
 """Summaries of a recorded run, read from its bag."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -160,6 +161,14 @@ def tracking_summary(bag: str | Path) -> dict:
     }
 
 
+def sim_rtf(log: str | Path) -> float:
+    """The whole-run real-time factor from the simulator's log (NaN if it does not say)."""
+    log = Path(log)
+    found = (re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text())
+             if log.exists() else [])
+    return float(found[-1]) if found else float("nan")
+
+
 def node_cpu_times(logs: str | Path) -> dict[str, tuple[float, float]]:
     """{node: (CPU time [s], wall time [s])} of a graph run, from the line each node writes to
     its log on the way out (``lgrhp_ros.runtime.CPU_LINE``); nodes that did not write it (killed)
@@ -188,6 +197,11 @@ def format_node_cpu(times: dict[str, tuple[float, float]], sim_time_s: float | N
     return line
 
 
+def _finite(value: float, spec: str) -> str:
+    """``value`` formatted, or "-" when it is not a number (nothing was measured)."""
+    return format(value, spec) if np.isfinite(value) else "-"
+
+
 def format_tracking(summary: dict) -> str:
     if not summary["samples"]:
         return "no tracking errors recorded (no controller in this run)"
@@ -195,8 +209,9 @@ def format_tracking(summary: dict) -> str:
     worst = max((e for _, e in land), default=float("nan"))
     return "\n".join([
         f"steps walked: {summary['steps_walked']}   robot fell: {'YES' if summary['fell'] else 'no'}   "
-        f"simulated {summary['sim_time_s']:.2f} s, real-time factor {summary['real_time_factor']:.2f}",
-        f"CoM tracking: RMS {1000 * summary['com_rms_m']:.1f} mm, max {1000 * summary['com_max_m']:.1f} mm",
+        f"simulated {summary['sim_time_s']:.2f} s, real-time factor {_finite(summary['real_time_factor'], '.2f')}",
+        f"CoM tracking: RMS {_finite(1000 * summary['com_rms_m'], '.1f')} mm, "
+        f"max {_finite(1000 * summary['com_max_m'], '.1f')} mm",
         "foot landing error [mm]: " + (", ".join(f"{1000 * e:.1f}" for _, e in land) or "-")
         + (f"   (worst {1000 * worst:.1f})" if land else ""),
         f"controller: {1000 * summary['qp_time_mean_s']:.2f} ms per tick (wall)",

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
+from lgrhp_offline.analysis import sim_rtf
 from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
 from lgrhp_offline.paths import EVALUATION_DIR
 from lgrhp_offline.results import publish
@@ -51,13 +52,6 @@ CS1_HELD_OUT = [4, 9, 14, 19, 24, 29, 34, 39]
 def offline_method(method: str, family: str) -> str:
     """The evaluation's name of a method on a family (the paper's baseline per family)."""
     return display_name(method, paper_baseline_steps(family))
-
-
-def sim_rtf(log: Path) -> float:
-    """The whole-run real-time factor from the simulator's log."""
-    found = (re.findall(r"simulated [0-9.]+ s in [0-9.]+ s wall: real-time factor ([0-9.]+)", log.read_text())
-             if log.exists() else [])
-    return float(found[-1]) if found else float("nan")
 
 
 def controller_tick_ms(log: Path) -> tuple[float, float, float]:

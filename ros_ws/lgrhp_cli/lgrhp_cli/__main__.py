@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import subprocess
@@ -10,7 +11,12 @@ from pathlib import Path
 
 from lgrhp_core.methods import LGRHP, PLANNER_METHODS
 from lgrhp_core.terrain_gen import FAMILIES
+from lgrhp_ros.env import DomainIdInUse, DomainIdLease
 from lgrhp_ros.launch import launch, new_run_name, repo_root, ros_arg_list, ros_args
+
+#: the largest domain id ./lgrhp run takes from the user: ROS 2's safe range on Linux is 0-101
+#: (higher ids' DDS ports reach into the kernel's ephemeral port range)
+MAX_USER_DOMAIN_ID = 101
 
 
 def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dict[str, str], int]:
@@ -51,10 +57,13 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
     return nodes, cycles
 
 
-def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code: int) -> list[str]:
-    """Why the run failed (empty: it succeeded): a node failed, the robot fell, the episode
-    did not walk (or, with --no-sim, plan) every step (not asked of a run that --duration stopped)."""
+def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code: int,
+                run_dir: Path | None = None) -> list[str]:
+    """Why the run failed (empty: it succeeded): a node failed, the robot fell (the recorded
+    tracking, or the controller's log in ``run_dir``), the episode did not walk (or, with
+    --no-sim, plan) every step (not asked of a run that --duration stopped)."""
     from lgrhp_bags.reader import BagError
+    from lgrhp_cli.summary import controller_fell
     from lgrhp_core.cycle import FAILED
     from lgrhp_offline.analysis import cycle_reports, tracking_summary
 
@@ -73,7 +82,7 @@ def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code:
                 problems.append(f"the episode planned {len(reports)} of {cycles} cycles")
             return problems
         summary = tracking_summary(bag)
-        if summary["fell"]:
+        if summary["fell"] or (run_dir is not None and controller_fell(run_dir)):
             problems.append("the robot fell")
         if summary["steps_walked"] < cycles and getattr(args, "duration", None) is None:
             problems.append(f"the episode failed: walked {summary['steps_walked']} of {cycles} steps")
@@ -129,6 +138,7 @@ def port_is_free(port: int) -> bool:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from lgrhp_bags.reader import BagError, bag_info
+    from lgrhp_cli.summary import controller_fell
     from lgrhp_core.terrain import TerrainError
     from lgrhp_offline.analysis import (
         cycle_reports,
@@ -138,6 +148,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         loop_summary,
         node_cpu_times,
         report_summary,
+        sim_rtf,
         tracking_summary,
     )
 
@@ -159,13 +170,27 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not checkpoint.exists():
             print(f"lgrhp run: no oracle checkpoint {checkpoint} (./lgrhp train)", file=sys.stderr)
             return 2
+    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_USER_DOMAIN_ID:
+        print(f"lgrhp run: --domain-id {args.domain_id} is outside 0-{MAX_USER_DOMAIN_ID} (the ids whose DDS ports "
+              "stay clear of Linux's ephemeral ports)", file=sys.stderr)
+        return 2
     try:
         nodes, cycles = graph_nodes(args, name, bag_dir)
     except (TerrainError, ValueError, OSError) as exc:
         print(f"lgrhp run: {exc}", file=sys.stderr)
         return 2
-    print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; {cycles} cycles; logs in {run_dir / 'logs'}", flush=True)
-    result = launch(nodes, run_dir, duration_s=args.duration, on_poll=Progress(run_dir / "logs", cycles))
+    try:
+        lease = DomainIdLease(args.domain_id)
+    except DomainIdInUse as exc:
+        print(f"lgrhp run: {exc}", file=sys.stderr)
+        return 2
+    with lease:
+        print(f"lgrhp run: ROS domain id {lease.domain_id} (ROS_DOMAIN_ID={lease.domain_id}, discovery on loopback "
+              f"only: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)", flush=True)
+        print(f"lgrhp run: {', '.join(nodes)}; method {args.method}; {cycles} cycles; logs in {run_dir / 'logs'}",
+              flush=True)
+        result = launch(nodes, run_dir, duration_s=args.duration, on_poll=Progress(run_dir / "logs", cycles),
+                        lease=lease)
     bag = bag_dir / name
     print()
     if bag.exists():
@@ -176,13 +201,23 @@ def cmd_run(args: argparse.Namespace) -> int:
             if not args.no_sim:
                 print(format_loop(loop_summary(bag)))
             summary = tracking_summary(bag)
+            summary["fell"] = summary["fell"] or controller_fell(run_dir)  # the controller's verdict
+            whole_run_rtf = sim_rtf(run_dir / "logs" / "sim.log")  # the bag's is the last window's, if any
+            if math.isfinite(whole_run_rtf):
+                summary["real_time_factor"] = whole_run_rtf
             print(format_tracking(summary))
             print(format_node_cpu(node_cpu_times(run_dir / "logs"), summary.get("sim_time_s")))
         except BagError as exc:
             print(f"lgrhp run: the bag cannot be read: {exc}", file=sys.stderr)
-    problems = run_verdict(args, bag, cycles, result.returncode)
+    problems = run_verdict(args, bag, cycles, result.returncode, run_dir)
     print(f"\nrun {'succeeded' if not problems else 'FAILED: ' + '; '.join(problems)}; bag: {bag}")
-    return 0 if not problems else (result.returncode or 1)
+    status = 0 if not problems else (result.returncode or 1)
+    if args.summary_json:
+        from lgrhp_cli.summary import run_summary, write_summary
+
+        write_summary(args.summary_json, run_summary(args, bag, run_dir, result.domain_id, cycles, problems, status))
+        print(f"summary: {args.summary_json}")
+    return status
 
 
 def cmd_test(args: argparse.Namespace) -> int:
@@ -391,6 +426,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--name", help="run (and bag) name; default run_<UTC time>")
     run.add_argument("--output-dir", help="where bags go (default bags/runs/)")
     run.add_argument("--run-dir", help="where logs go (default build/runs/NAME)")
+    run.add_argument("--domain-id", type=int,
+                     help=f"the run's ROS domain id, 0-{MAX_USER_DOMAIN_ID} (default: a free one, leased for the run)")
+    run.add_argument("--summary-json", help="also write the summary to this JSON file (lgrhp_cli/summary.py: schema)")
     run.set_defaults(func=cmd_run)
 
     test = sub.add_parser("test", help="run the test suite (pytest; extra arguments go to pytest)", add_help=False)
