@@ -24,6 +24,7 @@ headline numbers; `CHANGELOG.md` tells what was tried on the way.
 
 #: the sections in page order: name -> (title, the table file it is built from)
 SECTIONS = {
+    "notes": ("What the results say (with the command behind each)", REPO / "benchmarks" / "results_notes.md"),
     "evaluation": ("Offline evaluation: the paper's Tables I-V (held-out terrains)", EVALUATION_DIR / "tables.md"),
     "incremental-CS2": ("Incremental training, CS2 (Table VI)", INCREMENTAL_DIR / "CS2" / "table_vi.md"),
     "incremental-CS2-any": ("Incremental training, CS2-any (Table VI)", INCREMENTAL_DIR / "CS2-any" / "table_vi.md"),
