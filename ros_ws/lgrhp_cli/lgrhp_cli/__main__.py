@@ -382,6 +382,12 @@ def cmd_physics(args: argparse.Namespace) -> int:
     return physics_main(args.physics_args)
 
 
+def cmd_topic(args: argparse.Namespace) -> int:
+    from lgrhp_cli.topic import main as topic_main
+
+    return topic_main(args.topic_args)
+
+
 def cmd_results(args: argparse.Namespace) -> int:
     from lgrhp_offline.results import main as results_main
 
@@ -490,6 +496,9 @@ def main(argv: list[str] | None = None) -> int:
     physics = sub.add_parser("physics", help="held-out terrains walked through planner, controller and MuJoCo in one "
                              "process (no middleware, no budget): the plans judged by physics", add_help=False)
     physics.set_defaults(func=cmd_physics, physics_args=[])
+    topic = sub.add_parser("topic", help="a live graph's topics: list | echo TOPIC | hz TOPIC [--domain-id N]",
+                           add_help=False)
+    topic.set_defaults(func=cmd_topic, topic_args=[])
     results = sub.add_parser("results", help="rebuild docs/results.md from the committed tables", add_help=False)
     results.set_defaults(func=cmd_results, results_args=[])
 
@@ -503,7 +512,7 @@ def main(argv: list[str] | None = None) -> int:
     passthrough = {"test": "pytest_args", "bench": "bench_args", "datagen": "datagen_args", "train": "train_args",
                    "incremental": "incremental_args", "evaluate": "evaluate_args",
                    "results": "results_args", "binding": "binding_args", "frontier": "frontier_args",
-                   "physics": "physics_args"}.get(args.command)
+                   "physics": "physics_args", "topic": "topic_args"}.get(args.command)
     if extra:
         if passthrough is None:
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
