@@ -73,7 +73,8 @@ def test_subscribe_plans_prints_a_running_graph_s_plans(tmp_path):
     graph = None
     try:
         assert listener.stdout.readline().startswith(f"listening on ROS domain {domain_id}")
-        graph = subprocess.Popen([str(REPO / "lgrhp"), "run", "--family", "flat", "--cycles", "3", "--domain-id",
+        # five cycles: the first plan can go out before discovery has matched the listener
+        graph = subprocess.Popen([str(REPO / "lgrhp"), "run", "--family", "flat", "--cycles", "5", "--domain-id",
                                   str(domain_id), "--name", "walk", "--output-dir", str(tmp_path / "bags"),
                                   "--run-dir", str(tmp_path / "run")],
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
@@ -88,7 +89,8 @@ def test_subscribe_plans_prints_a_running_graph_s_plans(tmp_path):
     assert listener.returncode == 0, heard
     plans = re.findall(r"plan   cycle (\d+): lgrhp, 1 step\(s\), starts at t = ([0-9.]+) s, (left|right) foot swings, "
                        r"lands at (left|right) \(", heard)
-    assert [int(c) for c, *_ in plans] == [0, 1, 2], heard
+    cycles = [int(c) for c, *_ in plans]
+    assert len(cycles) == 3 and cycles == list(range(cycles[0], cycles[0] + 3)) and cycles[0] <= 2, heard
     assert [float(t) for _, t, *_ in plans] == sorted(float(t) for _, t, *_ in plans)
     assert all(swing == lands for _, _, swing, lands in plans)
-    assert re.search(r"report cycle 0: ONLINE, \w+, \d+ iterations, \d+% of its [0-9.]+ s budget", heard), heard
+    assert re.search(r"report cycle \d: ONLINE, \w+, \d+ iterations, \d+% of its [0-9.]+ s budget", heard), heard

@@ -12,9 +12,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-# Fast DDS supports domain ids up to 232; we lease ids from this range so that concurrent
-# runs and tests on one machine never share a domain.
-DOMAIN_ID_RANGE = range(1, 200)
+# Fast DDS supports domain ids up to 232, but above 101 a domain's ports reach into Linux's
+# ephemeral port range (ROS 2's advice: 0-101); we lease ids from 1-101 so that concurrent runs
+# and tests on one machine never share a domain (0, the default, is left to other ROS software).
+DOMAIN_ID_RANGE = range(1, 102)
 
 
 class DomainIdInUse(RuntimeError):
