@@ -161,6 +161,13 @@ def tracking_summary(bag: str | Path) -> dict:
     }
 
 
+def controller_fell(run_dir: str | Path) -> bool:
+    """Whether a run's controller log (``run_dir``/logs/controller.log) says the robot fell: the
+    controller stops on its own fall criterion."""
+    log = Path(run_dir) / "logs" / "controller.log"
+    return log.exists() and "the robot fell" in log.read_text(errors="replace")
+
+
 def sim_rtf(log: str | Path) -> float:
     """The whole-run real-time factor from the simulator's log (NaN if it does not say)."""
     log = Path(log)

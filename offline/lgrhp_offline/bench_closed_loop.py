@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
-from lgrhp_offline.analysis import sim_rtf
+from lgrhp_offline.analysis import controller_fell, sim_rtf
 from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
 from lgrhp_offline.paths import EVALUATION_DIR
 from lgrhp_offline.results import publish
@@ -166,7 +166,8 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "failed_cycles": loop["failed"], "fallbacks": len(loop["fallbacks"]),
             "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
             "steps_walked": summary.get("steps_walked", 0), "episode_steps": terrain.episode_steps,
-            "window_end": window_end, "fell": bool(summary.get("fell")),
+            # the controller's verdict: the recorded tracking, or its log's fall line
+            "window_end": window_end, "fell": bool(summary.get("fell")) or controller_fell(work / name),
             "com_rms_m": summary.get("com_rms_m", float("nan")),
             "landing_max_m": max(landings, default=float("nan")), "contact_minima": minima}
 

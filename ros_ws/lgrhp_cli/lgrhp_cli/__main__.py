@@ -63,9 +63,8 @@ def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code:
     tracking, or the controller's log in ``run_dir``), the episode did not walk (or, with
     --no-sim, plan) every step (not asked of a run that --duration stopped)."""
     from lgrhp_bags.reader import BagError
-    from lgrhp_cli.summary import controller_fell
     from lgrhp_core.cycle import FAILED
-    from lgrhp_offline.analysis import cycle_reports, tracking_summary
+    from lgrhp_offline.analysis import controller_fell, cycle_reports, tracking_summary
 
     problems = []
     if launcher_code != 0:
@@ -138,9 +137,9 @@ def port_is_free(port: int) -> bool:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from lgrhp_bags.reader import BagError, bag_info
-    from lgrhp_cli.summary import controller_fell
     from lgrhp_core.terrain import TerrainError
     from lgrhp_offline.analysis import (
+        controller_fell,
         cycle_reports,
         format_loop,
         format_node_cpu,

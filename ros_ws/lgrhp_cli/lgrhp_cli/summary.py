@@ -39,17 +39,11 @@ def finite(value):
     return value
 
 
-def controller_fell(run_dir: Path) -> bool:
-    """Whether the controller's log says the robot fell (it stops on its own fall criterion)."""
-    log = Path(run_dir) / "logs" / "controller.log"
-    return log.exists() and "the robot fell" in log.read_text(errors="replace")
-
-
 def run_summary(args, bag: Path, run_dir: Path, domain_id: int | None, cycles: int, problems: list[str],
                 exit_status: int) -> dict:
     """The JSON summary (see the module doc) of a finished run."""
     from lgrhp_bags.reader import BagError
-    from lgrhp_offline.analysis import cycle_reports, loop_summary, sim_rtf, tracking_summary
+    from lgrhp_offline.analysis import controller_fell, cycle_reports, loop_summary, sim_rtf, tracking_summary
 
     terrain = {"file": str(Path(args.terrain).resolve())} if args.terrain else {"family": args.family, "seed": args.seed}
     out = {
