@@ -56,6 +56,7 @@ def test_topic_list_echo_and_hz_on_a_live_domain(processes, ros_env):
 def test_echo_of_an_unknown_topic_lists_those_that_exist(processes, ros_env):
     processes.start("rate", [sys.executable, "-c", RATE_PUBLISHER])
     wait_for(lambda: "/test/rate" in _topic(ros_env, "list").stdout, 60, period_s=0.5, what="the publisher")
-    out = _topic(ros_env, "echo", "/lgrhp/nope")
+    out = subprocess.run([str(REPO / "lgrhp"), "topic", "echo", "/lgrhp/nope", "--domain-id", ros_env["ROS_DOMAIN_ID"]],
+                         capture_output=True, text=True, timeout=60, env=ros_env)  # the domain after the subcommand
     assert out.returncode == 2
     assert "unknown topic '/lgrhp/nope'" in out.stderr and "  /test/rate" in out.stderr, out.stderr
