@@ -161,6 +161,22 @@ def tracking_summary(bag: str | Path) -> dict:
     }
 
 
+def run_outcome(bag: str | Path, run_dir: str | Path | None = None, closed_loop: bool = True) -> dict:
+    """What a finished run did, read once from its bag: ``reports`` (the cycle reports), ``loop``
+    (:func:`loop_summary`; None without the simulator) and ``tracking`` (:func:`tracking_summary`).
+    With the run's folder ``run_dir``, ``tracking`` takes the controller's fall verdict from its log
+    (:func:`controller_fell`) and the simulator's whole-run real-time factor (:func:`sim_rtf`; the
+    bag's is the last window's, if any). Raises lgrhp_bags.reader.BagError for an unreadable bag."""
+    reports = cycle_reports(bag)
+    tracking = tracking_summary(bag)
+    if run_dir is not None:
+        tracking["fell"] = tracking["fell"] or controller_fell(run_dir)
+        whole_run_rtf = sim_rtf(Path(run_dir) / "logs" / "sim.log")
+        if np.isfinite(whole_run_rtf):
+            tracking["real_time_factor"] = whole_run_rtf
+    return {"reports": reports, "loop": loop_summary(bag, reports) if closed_loop else None, "tracking": tracking}
+
+
 def controller_fell(run_dir: str | Path) -> bool:
     """Whether a run's controller log (``run_dir``/logs/controller.log) says the robot fell: the
     controller stops on its own fall criterion."""

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
-from lgrhp_offline.analysis import controller_fell, sim_rtf
+from lgrhp_offline.analysis import sim_rtf
 from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
 from lgrhp_offline.paths import EVALUATION_DIR
 from lgrhp_offline.results import publish
@@ -135,7 +135,7 @@ def _run_with_limit(cmd: list[str], limit_s: float) -> subprocess.CompletedProce
 def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     """One ./lgrhp run of the whole episode, summarised from its bag."""
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
-    from lgrhp_offline.analysis import loop_summary, node_cpu_times, tracking_summary
+    from lgrhp_offline.analysis import node_cpu_times, run_outcome
     from lgrhp_offline.bench_controller import python_loop_s
     from lgrhp_offline.contact_margins import margin_minima, step_margins
 
@@ -146,9 +146,11 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
            "--name", name, "--output-dir", str(work / "bags"), "--run-dir", str(work / name)]
     proc = _run_with_limit(cmd, RUN_WALL_LIMIT_S)
     bag = work / "bags" / name
-    summary = tracking_summary(bag) if bag.exists() else {}
+    # the tracking with the controller's fall verdict (its log's fall line too)
+    outcome = run_outcome(bag, work / name) if bag.exists() else None
+    summary = outcome["tracking"] if outcome else {}
     minima = margin_minima(step_margins(bag)) if bag.exists() else margin_minima([])
-    loop = loop_summary(bag) if bag.exists() else {"planned": 0, "on_time": 0, "timeouts": 0, "failed": 0, "fallbacks": []}
+    loop = outcome["loop"] if outcome else {"planned": 0, "on_time": 0, "timeouts": 0, "failed": 0, "fallbacks": []}
     landings = [e for _, e in summary.get("landing_errors_m", [])]
     terrain = generate_terrain(family, seed)
     first, length = episode_window(terrain)
@@ -166,8 +168,7 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
             "failed_cycles": loop["failed"], "fallbacks": len(loop["fallbacks"]),
             "fallback_reasons": [why for _, _, why in loop["fallbacks"]][:5],
             "steps_walked": summary.get("steps_walked", 0), "episode_steps": terrain.episode_steps,
-            # the controller's verdict: the recorded tracking, or its log's fall line
-            "window_end": window_end, "fell": bool(summary.get("fell")) or controller_fell(work / name),
+            "window_end": window_end, "fell": bool(summary.get("fell")),
             "com_rms_m": summary.get("com_rms_m", float("nan")),
             "landing_max_m": max(landings, default=float("nan")), "contact_minima": minima}
 

@@ -405,12 +405,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="folder of physics.json and physics.md")
     add_executor_arguments(parser, os.cpu_count() or 1)
     args = parser.parse_args(argv)
+    if args.trials < 1:
+        parser.error(f"--trials must be at least 1, got {args.trials}")
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "physics.json"
     rows = json.loads(store.read_text()) if store.exists() else []
     steps = args.prediction_steps if args.method != "lgrhp" else 1
-    if args.trials < 1:
-        parser.error(f"--trials must be at least 1, got {args.trials}")
     have = {(r["family"], r["seed"], r["method"], r["prediction_steps"], r.get("trial", 0)) for r in rows}
     tasks = [(args.family, s, args.method, steps, str(args.checkpoints) if args.checkpoints else None, args.cycles, k)
              for k in range(args.trials) for s in args.seeds if (args.family, s, args.method, steps, k) not in have]

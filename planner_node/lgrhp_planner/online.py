@@ -87,9 +87,7 @@ def tracking_error_decay(duration_s: float, com_kp: float | None = None) -> np.n
 def propagated_deviation(deviation: np.ndarray, duration_s: float, com_kp: float | None = None) -> np.ndarray:
     """(6,): a CoM deviation [c - c_ref, c_dot - c_ref_dot] (6,) after ``duration_s`` of the
     controller's CoM feedback (:func:`tracking_error_decay`, per axis)."""
-    phi = tracking_error_decay(duration_s, com_kp)
-    dev = np.asarray(deviation, float)
-    return np.r_[phi[0, 0] * dev[0:3] + phi[0, 1] * dev[3:6], phi[1, 0] * dev[0:3] + phi[1, 1] * dev[3:6]]
+    return (tracking_error_decay(duration_s, com_kp) @ np.asarray(deviation, float).reshape(2, 3)).ravel()
 
 
 def predicted_state(plan: Plan, measured_x: np.ndarray, limits=None, com_kp: float | None = None

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import re
 import subprocess
@@ -58,13 +57,14 @@ def graph_nodes(args: argparse.Namespace, name: str, bag_dir: Path) -> tuple[dic
 
 
 def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code: int,
-                run_dir: Path | None = None) -> list[str]:
+                run_dir: Path | None = None, outcome: dict | None = None) -> list[str]:
     """Why the run failed (empty: it succeeded): a node failed, the robot fell (the recorded
     tracking, or the controller's log in ``run_dir``), the episode did not walk (or, with
-    --no-sim, plan) every step (not asked of a run that --duration stopped)."""
+    --no-sim, plan) every step (not asked of a run that --duration stopped). ``outcome``: the
+    bag's :func:`lgrhp_offline.analysis.run_outcome` if already read."""
     from lgrhp_bags.reader import BagError
     from lgrhp_core.cycle import FAILED
-    from lgrhp_offline.analysis import controller_fell, cycle_reports, tracking_summary
+    from lgrhp_offline.analysis import run_outcome
 
     problems = []
     if launcher_code != 0:
@@ -72,21 +72,22 @@ def run_verdict(args: argparse.Namespace, bag: Path, cycles: int, launcher_code:
     if not bag.exists():
         return problems + ["no bag was recorded"]
     try:
-        if args.no_sim:
-            reports = cycle_reports(bag)
-            failed = [r for r in reports if r.status == FAILED]
-            if failed:
-                problems.append(f"the episode failed: cycle {failed[0].cycle}: {failed[0].message}")
-            elif len(reports) < cycles and getattr(args, "duration", None) is None:
-                problems.append(f"the episode planned {len(reports)} of {cycles} cycles")
-            return problems
-        summary = tracking_summary(bag)
-        if summary["fell"] or (run_dir is not None and controller_fell(run_dir)):
-            problems.append("the robot fell")
-        if summary["steps_walked"] < cycles and getattr(args, "duration", None) is None:
-            problems.append(f"the episode failed: walked {summary['steps_walked']} of {cycles} steps")
+        outcome = outcome or run_outcome(bag, run_dir, closed_loop=not args.no_sim)
     except BagError as exc:
-        problems.append(f"the bag cannot be read: {exc}")
+        return problems + [f"the bag cannot be read: {exc}"]
+    if args.no_sim:
+        reports = outcome["reports"]
+        failed = [r for r in reports if r.status == FAILED]
+        if failed:
+            problems.append(f"the episode failed: cycle {failed[0].cycle}: {failed[0].message}")
+        elif len(reports) < cycles and getattr(args, "duration", None) is None:
+            problems.append(f"the episode planned {len(reports)} of {cycles} cycles")
+        return problems
+    summary = outcome["tracking"]
+    if summary["fell"]:
+        problems.append("the robot fell")
+    if summary["steps_walked"] < cycles and getattr(args, "duration", None) is None:
+        problems.append(f"the episode failed: walked {summary['steps_walked']} of {cycles} steps")
     return problems
 
 
@@ -138,18 +139,7 @@ def port_is_free(port: int) -> bool:
 def cmd_run(args: argparse.Namespace) -> int:
     from lgrhp_bags.reader import BagError, bag_info
     from lgrhp_core.terrain import TerrainError
-    from lgrhp_offline.analysis import (
-        controller_fell,
-        cycle_reports,
-        format_loop,
-        format_node_cpu,
-        format_tracking,
-        loop_summary,
-        node_cpu_times,
-        report_summary,
-        sim_rtf,
-        tracking_summary,
-    )
+    from lgrhp_offline.analysis import format_loop, format_node_cpu, format_tracking, node_cpu_times, report_summary, run_outcome
 
     root = repo_root()
     name = args.name or new_run_name()
@@ -192,29 +182,27 @@ def cmd_run(args: argparse.Namespace) -> int:
                         lease=lease)
     bag = bag_dir / name
     print()
+    outcome = None  # the bag read once, for the summary, the verdict and the JSON
     if bag.exists():
         try:
             print(bag_info(bag).format())
             print()
-            print(report_summary(cycle_reports(bag)))
-            if not args.no_sim:
-                print(format_loop(loop_summary(bag)))
-            summary = tracking_summary(bag)
-            summary["fell"] = summary["fell"] or controller_fell(run_dir)  # the controller's verdict
-            whole_run_rtf = sim_rtf(run_dir / "logs" / "sim.log")  # the bag's is the last window's, if any
-            if math.isfinite(whole_run_rtf):
-                summary["real_time_factor"] = whole_run_rtf
-            print(format_tracking(summary))
-            print(format_node_cpu(node_cpu_times(run_dir / "logs"), summary.get("sim_time_s")))
+            outcome = run_outcome(bag, run_dir, closed_loop=not args.no_sim)  # the controller's fall verdict
+            print(report_summary(outcome["reports"]))
+            if outcome["loop"] is not None:
+                print(format_loop(outcome["loop"]))
+            print(format_tracking(outcome["tracking"]))
+            print(format_node_cpu(node_cpu_times(run_dir / "logs"), outcome["tracking"].get("sim_time_s")))
         except BagError as exc:
             print(f"lgrhp run: the bag cannot be read: {exc}", file=sys.stderr)
-    problems = run_verdict(args, bag, cycles, result.returncode, run_dir)
+    problems = run_verdict(args, bag, cycles, result.returncode, run_dir, outcome)
     print(f"\nrun {'succeeded' if not problems else 'FAILED: ' + '; '.join(problems)}; bag: {bag}")
     status = 0 if not problems else (result.returncode or 1)
     if args.summary_json:
         from lgrhp_cli.summary import run_summary, write_summary
 
-        write_summary(args.summary_json, run_summary(args, bag, run_dir, result.domain_id, cycles, problems, status))
+        write_summary(args.summary_json,
+                      run_summary(args, bag, run_dir, result.domain_id, cycles, problems, status, outcome))
         print(f"summary: {args.summary_json}")
     return status
 

@@ -40,10 +40,11 @@ def finite(value):
 
 
 def run_summary(args, bag: Path, run_dir: Path, domain_id: int | None, cycles: int, problems: list[str],
-                exit_status: int) -> dict:
-    """The JSON summary (see the module doc) of a finished run."""
+                exit_status: int, outcome: dict | None = None) -> dict:
+    """The JSON summary (see the module doc) of a finished run (``outcome``: the bag's
+    :func:`lgrhp_offline.analysis.run_outcome` if already read)."""
     from lgrhp_bags.reader import BagError
-    from lgrhp_offline.analysis import controller_fell, cycle_reports, loop_summary, sim_rtf, tracking_summary
+    from lgrhp_offline.analysis import run_outcome
 
     terrain = {"file": str(Path(args.terrain).resolve())} if args.terrain else {"family": args.family, "seed": args.seed}
     out = {
@@ -60,22 +61,19 @@ def run_summary(args, bag: Path, run_dir: Path, domain_id: int | None, cycles: i
     if not bag.exists():
         return finite(out)
     try:
-        reports = cycle_reports(bag)
+        outcome = outcome or run_outcome(bag, run_dir, closed_loop=not args.no_sim)
+        reports = outcome["reports"]
         ratios = [r.total_time_s / r.time_budget_s for r in reports if r.time_budget_s > 0]
         out["cycles"].update(planned=len(reports), online=sum(r.status_name == "ONLINE" for r in reports),
                              timeout=sum(r.status_name == "TIMEOUT" for r in reports),
                              failed=sum(r.status_name == "FAILED" for r in reports),
                              compute_over_budget_mean=sum(ratios) / len(ratios) if ratios else None,
                              compute_over_budget_max=max(ratios) if ratios else None)
-        if not args.no_sim:
-            loop = loop_summary(bag, reports)
-            tracking = tracking_summary(bag)
+        if outcome["loop"] is not None:
+            loop, tracking = outcome["loop"], outcome["tracking"]
             landings = [e for _, e in tracking["landing_errors_m"]]
-            whole_run_rtf = sim_rtf(Path(run_dir) / "logs" / "sim.log")  # the bag's is the last window's, if any
-            if math.isfinite(whole_run_rtf):
-                tracking["real_time_factor"] = whole_run_rtf
             out.update(steps_walked=tracking["steps_walked"], executed_steps=loop["executed"],
-                       fallbacks=len(loop["fallbacks"]), fell=tracking["fell"] or controller_fell(run_dir),
+                       fallbacks=len(loop["fallbacks"]), fell=tracking["fell"],
                        sim_time_s=tracking["sim_time_s"], real_time_factor=tracking["real_time_factor"],
                        tracking={"com_rms_m": tracking["com_rms_m"], "com_max_m": tracking["com_max_m"],
                                  "landing_error_max_m": max(landings) if landings else None,
