@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Creates or updates the project's environment (called by ./lgrhp when needed):
 #   1. a Python 3.11 virtual environment with the pinned packages of requirements.lock,
-#   2. the lgrhp_msgs interfaces built into it (build_msgs.sh),
-#   3. the project's Python packages installed editable.
+#   2. the project's Python packages installed editable,
+#   3. the lgrhp_msgs interfaces built into it (build_msgs.sh), while the controller's QP
+#      functions and tick compile into the cache beside it,
+#   4. the MuJoCo Talos model.
 # Finally it writes the set-up stamp ./lgrhp compares to decide whether to run this again.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -32,8 +34,6 @@ step "installing pinned packages (requirements.lock)"
 "${pip[@]}" install --quiet "$(grep -E '^pip==' "$root/requirements.lock")" 2> >(grep -v "is ignored: it is neither" >&2)
 # (filtered: this machine's pip configuration warns about every absent local index folder)
 "${pip[@]}" install --quiet --progress-bar on -r "$root/requirements.lock" 2> >(grep -v "is ignored: it is neither" >&2)
-step "building lgrhp_msgs"
-"$root/ros_ws/build_msgs.sh" "$venv"
 step "installing the project's packages"
 packages=()
 for p in lgrhp_core lgrhp_ros bags sim_node planner_node oracle_node controller_node offline ros_ws/lgrhp_cli; do
@@ -44,11 +44,23 @@ mkdir -p "$root/build"
 # shadow the packages as namespace packages when Python runs from there
 "${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
   || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
+# the controller's compiled code needs only the pinned packages and the project's: it compiles
+# while the interfaces build (the two are most of the set-up; on two cores they overlap)
+step "compiling the controller's QP functions and its tick in the background (CasADi code generation, C and C++ compilers, about 1 min)"
+compile_log="$root/build/setup-compile.log"
+"$venv/bin/python" -P -m lgrhp_controller.build_qp_functions > "$compile_log" 2>&1 &
+compile_pid=$!
+trap 'kill "$compile_pid" 2>/dev/null || true' EXIT
+step "building lgrhp_msgs"
+"$root/ros_ws/build_msgs.sh" "$venv"
 step "generating the MuJoCo Talos model"
 "$venv/bin/python" -P -m lgrhp_sim.mujoco_model >&2
-step "compiling the controller's QP functions and its tick (CasADi code generation, C and C++ compilers, 1-3 min)"
-"$venv/bin/python" -P -m lgrhp_controller.build_qp_functions \
-  || echo "lgrhp setup: not everything compiled; the controller runs the rest interpreted or in Python (slower)" >&2
+step "waiting for the controller's compiled code"
+if ! wait "$compile_pid"; then
+  tail -n 20 "$compile_log" >&2
+  echo "lgrhp setup: not everything compiled (log: $compile_log); the controller runs the rest interpreted or in Python (slower)" >&2
+fi
+trap - EXIT
 "${pip[@]}" check >/dev/null || { echo "lgrhp setup: the environment has inconsistent dependencies" >&2; exit 1; }
 echo "$3" > "$stamp"
 step "done: $(du -sh "$venv" | cut -f1) in $venv"

@@ -1,4 +1,4 @@
-"""The controller's tick in compiled code (``native/tick.cpp``), called through ctypes.
+"""The controller's tick in compiled code (``native/tick*.cpp``), called through ctypes.
 
 In the graph, the Python between Pinocchio's terms, the compiled QP function and ProxSuite's
 solve (about 150 attribute reads, array copies and small calls per tick) took more time than
@@ -9,8 +9,8 @@ compiled QP functions (:mod:`lgrhp_controller.qp_function`) through their C entr
 Python keeps the reference, the plan schedule and the messages.
 
 The library is built once with the system's C++ compiler into the cache (``$LGRHP_CACHE_DIR``
-or ``~/.cache/lgrhp``, keyed by the source, the flags and the library versions; ``./lgrhp setup``
-builds it, ~1-2 min). Without a compiler, or with ``controller.tick: python``, the controller
+or ``~/.cache/lgrhp``, keyed by the sources, the flags and the library versions; ``./lgrhp setup``
+builds it, about 1 min on two cores). Without a compiler, or with ``controller.tick: python``, the controller
 runs the Python path (:mod:`lgrhp_controller.tsid`), which gives the same torques.
 """
 from __future__ import annotations
@@ -18,6 +18,8 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +28,10 @@ from lgrhp_controller.qp_function import CONTACT_MODES, OUTPUTS, STANCES, Compil
 from lgrhp_controller.qp_terms import contact_rows
 from lgrhp_core import LEFT, RIGHT
 
-SOURCE = Path(__file__).resolve().parent / "native" / "tick.cpp"
+NATIVE = Path(__file__).resolve().parent / "native"
+#: the tick's translation units, compiled in parallel (the longest first), and what they include
+SOURCES = tuple(NATIVE / name for name in ("tick_qp.cpp", "tick.cpp", "tick_model_io.cpp"))
+HEADERS = (NATIVE / "tick.hpp",)
 #: lgrhp_tick_compute's code (and then the status) when Pinocchio or ProxSuite raised
 LIBRARY_ERROR = -3
 #: numbers per foot in the reference array (tick.cpp's kFootRef)
@@ -49,12 +54,22 @@ def _prefixes() -> tuple[Path, Path]:
     return prefix, Path(casadi.__file__).resolve().parent / "include" / "eigen3"
 
 
-def build_command(output: Path) -> list[str]:
+def compile_flags() -> list[str]:
+    """The C++ compiler's flags for every translation unit. PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION
+    declares Pinocchio's algorithms for doubles as instantiated in libpinocchio_default (the
+    wheel's own build of them) instead of compiling them again here (it halves the compile)."""
     prefix, eigen = _prefixes()
-    lib = prefix / "lib"
-    return [os.environ.get("CXX", "c++"), "-O3", "-std=c++17", "-fPIC", "-shared", *DEFINES,
-            f"-I{prefix / 'include'}", f"-I{eigen}", str(SOURCE), "-o", str(output),
-            f"-L{lib}", "-lboost_serialization", f"-Wl,-rpath,{lib}"]
+    return ["-O3", "-std=c++17", "-fPIC", *DEFINES, "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+            f"-I{prefix / 'include'}", f"-I{eigen}"]
+
+
+def link_flags() -> list[str]:
+    lib = _prefixes()[0] / "lib"
+    return [f"-L{lib}", "-lpinocchio_default", "-lboost_serialization", f"-Wl,-rpath,{lib}"]
+
+
+def compiler() -> str:
+    return os.environ.get("CXX", "c++")
 
 
 def library_path() -> Path:
@@ -62,20 +77,31 @@ def library_path() -> Path:
     import pinocchio
     import proxsuite
 
-    # the source's text, not its path: an installed copy (a colcon workspace) finds the same library
-    flags = [arg for arg in build_command(Path("out")) if arg not in (str(SOURCE), "out")]
-    key = "\n".join([SOURCE.read_text(), " ".join(flags), pinocchio.__version__, proxsuite.__version__])
+    # the sources' text, not their paths: an installed copy (a colcon workspace) finds the same library
+    texts = [path.read_text() for path in SOURCES + HEADERS]
+    key = "\n".join([*texts, " ".join(compile_flags() + link_flags()), pinocchio.__version__, proxsuite.__version__])
     return cache_dir() / f"lgrhp_tick_{hashlib.sha256(key.encode()).hexdigest()[:16]}.so"
 
 
 def build_library(log=None) -> Path:
-    """The library, compiled into the cache unless it is there (written whole or not at all)."""
+    """The library, compiled into the cache unless it is there (written whole or not at all): the
+    translation units in parallel, then one link."""
     library = library_path()
     if library.exists():
         return library
     if log:
-        log(f"compiling the controller's tick (once, ~1-3 min) into {library}")
-    compile_into(library, build_command, "C++", "CXX", SOURCE.name)
+        log(f"compiling the controller's tick (once, ~1 min) into {library}")
+    flags, cxx = compile_flags(), compiler()
+    with tempfile.TemporaryDirectory() as tmp:
+        objects = [Path(tmp) / f"{source.stem}.o" for source in SOURCES]
+
+        def compile_unit(source: Path, obj: Path) -> None:
+            compile_into(obj, lambda out: [cxx, *flags, "-c", str(source), "-o", str(out)], "C++", "CXX", source.name)
+
+        with ThreadPoolExecutor(max_workers=len(SOURCES)) as pool:
+            list(pool.map(compile_unit, SOURCES, objects))
+        compile_into(library, lambda out: [cxx, "-shared", *map(str, objects), "-o", str(out), *link_flags()],
+                     "C++", "CXX", "the tick's objects")
     return library
 
 

@@ -6,7 +6,9 @@
 //
 // A C interface for ctypes: one opaque handle, arrays passed as pointers to float64 buffers in
 // the layouts documented at each function. Built once into the cache by
-// lgrhp_controller.native_tick (``./lgrhp setup``).
+// lgrhp_controller.native_tick (``./lgrhp setup``). This file holds the C interface and
+// Pinocchio's terms; tick_qp.cpp the QP solves and tick_model_io.cpp the models' deserialisation
+// (tick.hpp: what they share).
 #include <pinocchio/algorithm/centroidal-derivatives.hpp>
 #include <pinocchio/algorithm/centroidal.hpp>
 #include <pinocchio/algorithm/compute-all-terms.hpp>
@@ -14,13 +16,13 @@
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
-#include <pinocchio/serialization.hpp>
-#include <proxsuite/proxqp/dense/dense.hpp>
 
 #include <cmath>
 #include <map>
 #include <memory>
 #include <vector>
+
+#include "tick.hpp"
 
 namespace {
 
@@ -45,12 +47,6 @@ struct QpFunction {
   int n = 0, n_eq = 0, n_in = 0, n_stance = 0;
 };
 
-// A ProxSuite solver of one contact mode (and the mode's relaxed problem), warm-started.
-struct Solver {
-  std::unique_ptr<proxsuite::proxqp::dense::QP<double>> qp;
-  bool initialised = false;
-};
-
 struct Tick {
   pinocchio::Model qp_model, full_model;
   std::unique_ptr<pinocchio::Data> data, full_data;
@@ -58,11 +54,9 @@ struct Tick {
   int base_id = 0, sole_id[2] = {0, 0};
   VectorXd joint_posture_qp, tau_max_full, params;
   VectorXd q, v;  // the QP model's
-  double eps_abs = 1e-6;
-  int max_iter = 1000, max_iter_in = 100;
   int contact_rows_per_foot = 0;
   std::map<int, QpFunction> functions;  // stance code -> function
-  std::map<int, Solver> solvers;        // stance code (+ 4 relaxed) -> solver
+  lgrhp_tick::QpSolvers solvers;        // keyed by stance code (+ 4: the relaxed problem)
   VectorXd zero_acceleration;           // (nv_qp,): the drifts' forward kinematics, not built per tick
 };
 
@@ -82,46 +76,6 @@ void frame_terms(Tick& t, int frame_id, double* jac, double* drift, double* vel)
   (Eigen::Map<Eigen::Matrix<double, 6, 1>>(vel)) = pinocchio::getFrameVelocity(t.qp_model, *t.data, frame_id, rf).toVector();
 }
 
-// (solved, status) of one QP, warm-started from the key's last solution; a failed warm-started
-// solve is repeated from a fresh solver (a false infeasibility report at contact switches)
-bool solve(Tick& t, int key, const Eigen::Ref<const MatrixXd>& H, const Eigen::Ref<const VectorXd>& g,
-           const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const VectorXd>& b,
-           const Eigen::Ref<const MatrixXd>& C, const Eigen::Ref<const VectorXd>& l,
-           const Eigen::Ref<const VectorXd>& u, VectorXd& x, int& status) {
-  using namespace proxsuite::proxqp;
-  auto fresh = [&]() {
-    auto qp = std::make_unique<dense::QP<double>>(H.rows(), A.rows(), C.rows());
-    qp->settings.eps_abs = t.eps_abs;
-    qp->settings.max_iter = t.max_iter;
-    qp->settings.max_iter_in = t.max_iter_in;
-    qp->settings.verbose = false;
-    qp->settings.initial_guess = InitialGuessStatus::WARM_START_WITH_PREVIOUS_RESULT;
-    return qp;
-  };
-  Solver& s = t.solvers[key];
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    if (!s.qp || attempt == 1) {
-      s.qp = fresh();
-      s.initialised = false;
-    }
-    if (!s.initialised) {
-      s.qp->init(H, g, A, b, C, l, u);
-      s.initialised = true;
-    } else {
-      s.qp->update(H, g, A, b, C, l, u);
-    }
-    s.qp->solve();
-    status = static_cast<int>(s.qp->results.info.status);
-    const bool solved = s.qp->results.info.status == QPSolverOutput::PROXQP_SOLVED ||
-                        s.qp->results.info.status == QPSolverOutput::PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE;
-    if (solved && std::isfinite(s.qp->results.x.sum())) {
-      x = s.qp->results.x;
-      return true;
-    }
-  }
-  return false;
-}
-
 }  // namespace
 
 extern "C" {
@@ -136,8 +90,8 @@ void* lgrhp_tick_new(const char* qp_model_text, const char* full_model_text, con
                      int max_iter_in, int contact_rows_per_foot) {
   auto t = new Tick();
   try {
-    t->qp_model.loadFromString(qp_model_text);
-    t->full_model.loadFromString(full_model_text);
+    lgrhp_tick::load_model(t->qp_model, qp_model_text);
+    lgrhp_tick::load_model(t->full_model, full_model_text);
   } catch (const std::exception&) {
     delete t;
     return nullptr;
@@ -153,9 +107,7 @@ void* lgrhp_tick_new(const char* qp_model_text, const char* full_model_text, con
   t->joint_posture_qp = Eigen::Map<const VectorXd>(joint_posture_qp, t->qp_model.nq - 7);
   t->tau_max_full = Eigen::Map<const VectorXd>(tau_max_full, t->full_model.nv - 6);
   t->params = Eigen::Map<const VectorXd>(params, n_params);
-  t->eps_abs = eps_abs;
-  t->max_iter = max_iter;
-  t->max_iter_in = max_iter_in;
+  t->solvers.settings = {eps_abs, max_iter, max_iter_in};
   t->contact_rows_per_foot = contact_rows_per_foot;
   t->q = VectorXd::Zero(t->qp_model.nq);
   t->v = VectorXd::Zero(t->qp_model.nv);
@@ -274,11 +226,11 @@ static int compute_impl(void* handle, int stance_code, const double* ref, const 
   VectorXd x;
   int status = 0;
   *relaxed_out = 0;
-  if (!solve(t, stance_code, H, g, A, b, C, l, u, x, status)) {
+  if (!t.solvers.solve(stance_code, H, g, A, b, C, l, u, x, status)) {
     // No torques within the limits keep the stance feet flat with forces in their cones: solve
     // without the torque rows (the torques are clipped below) rather than give up.
     const Index rows = t.contact_rows_per_foot * f.n_stance;
-    if (!solve(t, stance_code + 4, H, g, A, b, C.topRows(rows), l.head(rows), u.head(rows), x, status)) {
+    if (!t.solvers.solve(stance_code + 4, H, g, A, b, C.topRows(rows), l.head(rows), u.head(rows), x, status)) {
       *status_out = status;
       return -1;
     }
