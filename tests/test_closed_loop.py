@@ -251,6 +251,7 @@ def test_a_fall_is_the_run_s_verdict_in_text_json_and_exit_status(tmp_path):
     assert summary["tracking"]["com_max_m"] > 0.2  # the fall's own sample reached the bag
 
 
+@pytest.mark.alone  # a solve stopped within 50 ms of its deadline: not beside another graph
 def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_path):
     """Cycle 0 gets 0.3 s while the robot stands (the controller's standing_budget_s), less than the
     1-step-PH baseline needs: every attempt is stopped at its deadline, the robot stands (a late

@@ -178,6 +178,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
     die_with_the_launcher()  # after init: rclpy's SIGTERM handler stops the node cleanly
     node = None
     code = 0
+    signalled = False  # stopped by SIGINT / SIGTERM (rclpy's handler shuts the context down)
     profile = _start_profile()
     try:
         try:
@@ -198,7 +199,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
         else:
             spin_until_shutdown(node)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        signalled = True
     except SystemExit as exc:
         code = int(exc.code or 0)
     except Exception:  # noqa: BLE001 - re-raised unless the node was being stopped
@@ -206,6 +207,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
         # its next publish fails, which is the stop, not a crash
         if rclpy.ok():
             raise
+        signalled = True
         print(f"[{getattr(node, 'get_name', lambda: 'node')()}] stopped while working", file=sys.stderr, flush=True)
     finally:
         # cyclic garbage holding rcl objects dies now, while the node and the context it needs
@@ -219,9 +221,10 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None, lea
             close = getattr(node, "close", None)
             if close is not None:
                 close()
-        if not rclpy.ok():
-            # stopped by a signal, which already shut the context down: destroying the node after
-            # that can crash in the middleware (a segfault in destroy_node, seen in the recorder).
+        if signalled or not rclpy.ok():
+            # stopped by a signal, whose handler shuts the context down on rclpy's own thread:
+            # destroying the node meanwhile or after that can crash in the middleware (a segfault
+            # in destroy_node, seen in the recorder when rclpy.ok() was still true at this check).
             # What had to be written is written (close()); the kernel releases the rest.
             sys.stdout.flush()
             sys.stderr.flush()

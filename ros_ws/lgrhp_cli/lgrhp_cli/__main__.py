@@ -207,9 +207,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
+#: pytest-xdist workers of the whole suite: one per core, at most this many (each graph test runs
+#: six processes of its own)
+TEST_WORKERS = 4
+#: pytest's exit status when a selection holds no test
+NO_TESTS_COLLECTED = 5
+
+
 def cmd_test(args: argparse.Namespace) -> int:
-    """The lint (ruff, configured in ruff.toml), then pytest; fails when either fails. With
-    pytest arguments (a subset of the tests) the lint is skipped."""
+    """The lint (ruff, configured in ruff.toml), then pytest on one worker per core; fails when
+    either fails. With pytest arguments (a subset of the tests) the lint is skipped and pytest
+    runs in this process (add ``-n 2`` for workers)."""
     root = repo_root()
     lint = 0
     if not args.pytest_args:
@@ -217,8 +225,18 @@ def cmd_test(args: argparse.Namespace) -> int:
         print(f"lint (ruff): {'passed' if lint == 0 else 'FAILED'}", flush=True)
     # -P: do not put the repository root on sys.path, where the package folders (e.g.
     # lgrhp_core/) would shadow the installed packages as namespace packages
-    cmd = [sys.executable, "-P", "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root), *args.pytest_args]
-    tests = subprocess.call(cmd, cwd=root)
+    base = [sys.executable, "-P", "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root)]
+    if args.pytest_args:
+        return subprocess.call([*base, *args.pytest_args], cwd=root) or lint
+    # the whole suite on one worker per core (pytest-xdist; at most TEST_WORKERS): most tests wait
+    # on processes, discovery or a graph's clock, so two graphs share two cores well. Work
+    # stealing: a worker that is done takes pending tests from the other, not the slow tail last.
+    # Then the tests marked "alone" (a deadline's precision in wall time), with the machine to
+    # themselves.
+    workers = str(min(os.cpu_count() or 1, TEST_WORKERS))
+    tests = subprocess.call([*base, "-n", workers, "--dist", "worksteal", "-m", "not alone"], cwd=root)
+    alone = subprocess.call([*base, "-m", "alone"], cwd=root)
+    tests = tests or (0 if alone == NO_TESTS_COLLECTED else alone)
     if lint:
         print("lint (ruff) FAILED: see above (ruff check --fix fixes the import order)", flush=True)
     return tests or lint
