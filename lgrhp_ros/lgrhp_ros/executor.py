@@ -42,6 +42,9 @@ BATCH_KEEP_ALL_TAKEN = 10_000
 #: how long one wait may block before the shutdown flag is looked at again [s]
 WAIT_TIMEOUT_S = 0.1
 
+#: the signal guard conditions of the executors that stopped, kept alive (see LeanExecutor.spin)
+_SIGNAL_GUARDS: list = []
+
 
 def lean_node_options() -> dict:
     """Keyword arguments for a node the lean executor spins: no parameter services (it serves
@@ -187,7 +190,11 @@ class LeanExecutor:
             self._subs_by_pointer, self._signature = {}, None
             if wait_set is not None:
                 wait_set.destroy_when_not_in_use()
-            self._sigint_gc.destroy()
+            # the signal guard condition is not destroyed: rclpy's signal thread triggers the guard
+            # conditions registered with it, and one destroyed under it (a KeyboardInterrupt ends the
+            # spin before that thread is done) segfaulted in rcl_trigger_guard_condition (a core of the
+            # recorder). It lives until the process ends.
+            _SIGNAL_GUARDS.append(self._sigint_gc)
 
 
 def _run(coroutine) -> None:
