@@ -30,16 +30,35 @@ if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv"
 fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check)
-step "installing pinned packages (requirements.lock)"
+step "installing pinned packages (requirements.lock, two pip processes)"
 "${pip[@]}" install --quiet "$(grep -E '^pip==' "$root/requirements.lock")" 2> >(grep -v "is ignored: it is neither" >&2)
 # (filtered: this machine's pip configuration warns about every absent local index folder)
-"${pip[@]}" install --quiet --progress-bar on -r "$root/requirements.lock" 2> >(grep -v "is ignored: it is neither" >&2)
+# The lock is the whole environment (ros_ws/tools/freeze_lock.py), so no resolution is needed
+# (--no-deps; `pip check` below verifies it): its packages go in in two pip processes at once,
+# the large binary wheels in one, the ROS wheels and the small packages in the other. pip
+# installs one wheel after another, and unpacking is most of its time: 56 s instead of 94 s here.
+mkdir -p "$root/build"
+large='^(torch|casadi|mujoco|pin|coal|cmeel.*|eigenpy|numpy|scipy|matplotlib)=='
+grep -vE '^(#|pip==)' "$root/requirements.lock" | grep -iE "$large" > "$root/build/lock-large.txt" || true
+grep -vE '^(#|pip==)' "$root/requirements.lock" | grep -viE "$large" > "$root/build/lock-rest.txt"
+pids=()
+for part in large rest; do
+  "${pip[@]}" install --quiet --no-deps -r "$root/build/lock-$part.txt" > "$root/build/setup-pip-$part.log" 2>&1 &
+  pids+=($!)
+done
+for i in 0 1; do
+  if ! wait "${pids[$i]}"; then
+    part=$([ "$i" = 0 ] && echo large || echo rest)
+    grep -v "is ignored: it is neither" "$root/build/setup-pip-$part.log" | tail -n 30 >&2
+    echo "lgrhp setup: installing the pinned packages failed (log: build/setup-pip-$part.log)" >&2
+    exit 1
+  fi
+done
 step "installing the project's packages"
 packages=()
 for p in lgrhp_core lgrhp_ros bags sim_node planner_node oracle_node controller_node offline ros_ws/lgrhp_cli; do
   [ -f "$root/$p/pyproject.toml" ] && packages+=(-e "$root/$p")
 done
-mkdir -p "$root/build"
 # compat mode: plain .pth path entries, so the package folders at the repository root can never
 # shadow the packages as namespace packages when Python runs from there
 "${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
