@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Creates or updates the project's environment (called by ./lgrhp when needed):
 #   1. a Python 3.11 virtual environment with the pinned packages of requirements.lock,
-#   2. the project's Python packages installed editable,
-#   3. the lgrhp_msgs interfaces built into it (build_msgs.sh), while the controller's QP
-#      functions and tick compile into the cache beside it,
-#   4. the MuJoCo Talos model.
+#   2. the lgrhp_msgs interfaces built into it (build_msgs.sh, in the background),
+#   3. the project's Python packages installed editable,
+#   4. the controller's QP functions and tick compiled into the cache (in the background),
+#   5. the MuJoCo Talos model.
 # Finally it writes the set-up stamp ./lgrhp compares to decide whether to run this again.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -54,6 +54,15 @@ for i in 0 1; do
     exit 1
   fi
 done
+# The interfaces need only the pinned packages, the controller's compiled code the project's
+# packages as well: both build in the background (they are most of the set-up; on two cores
+# they overlap) while the packages install and the MuJoCo model is written.
+step "building lgrhp_msgs in the background"
+msgs_log="$root/build/setup-msgs.log"
+"$root/ros_ws/build_msgs.sh" "$venv" > "$msgs_log" 2>&1 &
+msgs_pid=$!
+compile_pid=""
+trap 'kill $msgs_pid $compile_pid 2>/dev/null || true' EXIT
 step "installing the project's packages"
 packages=()
 for p in lgrhp_core lgrhp_ros bags sim_node planner_node oracle_node controller_node offline ros_ws/lgrhp_cli; do
@@ -63,17 +72,17 @@ done
 # shadow the packages as namespace packages when Python runs from there
 "${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${packages[@]}" > "$root/build/setup-packages.log" 2>&1 \
   || { tail -n 30 "$root/build/setup-packages.log" >&2; echo "lgrhp setup: installing the project's packages failed" >&2; exit 1; }
-# the controller's compiled code needs only the pinned packages and the project's: it compiles
-# while the interfaces build (the two are most of the set-up; on two cores they overlap)
 step "compiling the controller's QP functions and its tick in the background (CasADi code generation, C and C++ compilers, about 1 min)"
 compile_log="$root/build/setup-compile.log"
 "$venv/bin/python" -P -m lgrhp_controller.build_qp_functions > "$compile_log" 2>&1 &
 compile_pid=$!
-trap 'kill "$compile_pid" 2>/dev/null || true' EXIT
-step "building lgrhp_msgs"
-"$root/ros_ws/build_msgs.sh" "$venv"
 step "generating the MuJoCo Talos model"
 "$venv/bin/python" -P -m lgrhp_sim.mujoco_model >&2
+step "waiting for lgrhp_msgs"
+if ! wait "$msgs_pid"; then
+  cat "$msgs_log" >&2
+  exit 1
+fi
 step "waiting for the controller's compiled code"
 if ! wait "$compile_pid"; then
   tail -n 20 "$compile_log" >&2

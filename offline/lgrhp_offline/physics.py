@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.margins import contact_margins as plan_margins
 from lgrhp_offline import contact_margins as margins
 
 #: [m/s] the standard deviation of the initial base velocity (x, y) of trials k > 0
@@ -63,8 +64,9 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
                 sole_half_m: np.ndarray) -> str:
     """One line of what the controller and the simulator do at time t: the QP's status, the CoM
     error (measured - planned) [mm], the QP joint nearest its URDF limit [rad], the torque nearest
-    its limit (a share of it), and per loaded foot the measured and the QP's normal force, centre
-    of pressure in the sole frame [mm] and friction use |f_t| / (mu f_n) against the world's mu."""
+    its limit (a share of it), and per loaded foot the measured, the plan's and the QP's normal
+    force, centre of pressure in the sole frame [mm] and friction use |f_t| / (mu f_n) against the
+    world's mu."""
     q = wbc._qr  # the QP model's configuration of this tick
     room = np.minimum(q[7:] - wbc.q_lower_qp, wbc.q_upper_qp - q[7:])
     names = list(wbc.qp_model.names)[2:]
@@ -76,11 +78,20 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
              f"{err[2]:.0f}) mm; nearest limit {names[near]} {room[near]:.3f} rad; torque {names[busiest]} "
              f"{tau_share[busiest]:.2f}"]
     wrenches = sim.foot_wrenches(in_sole_frame=True)
+    # the plan's force points: the sole's corners inset by the plans' CoP margin
+    plan_points = plan_margins().contact_points_sole(wbc.talos.foot.corners_sole)
     for foot in (LEFT, RIGHT):
         measured = margins.measured_foot_series([(t, wrenches[foot])], sole_half_m, sole_height_m, wbc.weight_n)
         if len(measured.t):  # loaded
             parts.append(_foot_line(f"{'LR'[foot]} measured", measured.normal_n[0], measured.cop[0],
                                     measured.friction_ratio[0], mu))
+        plan_foot = ref.feet.get(foot)
+        if plan_foot is not None and plan_foot.in_contact:
+            plan_sole = np.asarray(plan_foot.corner_forces_w) @ soles[foot][1]  # (4, 3) in the sole frame
+            fz = plan_sole[:, 2].sum()
+            if fz >= margins.LOADED_FRACTION * wbc.weight_n:
+                cop = plan_sole[:, 2] @ plan_points[:, :2] / fz
+                parts.append(_foot_line(f"{'LR'[foot]} plan", fz, cop, math.hypot(*plan_sole.sum(axis=0)[:2]) / fz, mu))
         if foot in out.forces:
             forces_sole = out.forces[foot] @ soles[foot][1]  # (4, 3) in the sole frame
             fz = forces_sole[:, 2].sum()

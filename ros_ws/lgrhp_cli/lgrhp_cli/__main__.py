@@ -233,7 +233,7 @@ def cmd_test(args: argparse.Namespace) -> int:
     # stealing: a worker that is done takes pending tests from the other, not the slow tail last.
     # Then the tests marked "alone" (a deadline's precision in wall time), with the machine to
     # themselves.
-    workers = str(min(os.cpu_count() or 1, TEST_WORKERS))
+    workers = os.environ.get("LGRHP_TEST_WORKERS") or str(min(os.cpu_count() or 1, TEST_WORKERS))
     tests = subprocess.call([*base, "-n", workers, "--dist", "worksteal", "-m", "not alone"], cwd=root)
     alone = subprocess.call([*base, "-m", "alone"], cwd=root)
     tests = tests or (0 if alone == NO_TESTS_COLLECTED else alone)
