@@ -65,6 +65,21 @@ class QpInfeasible(RuntimeError):
     """The inverse-dynamics QP has no solution at this state."""
 
 
+def controller_friction_coefficient(controller_cfg: dict, cfg: dict, plans_mu: float) -> float:
+    """The mu of the QP's 4-facet pyramids: ``controller.friction_pyramid`` ``plan`` (the plans'
+    own, ``plans_mu``) or ``world``: the largest such pyramid inside the simulator's elliptic cone
+    (its diagonals at ``sim.friction_coefficient``: mu_world / sqrt(2)) times
+    ``contact.friction_use_max``. On the large downhill slope of CS2 the plans' 0.3 along the
+    slope is at or below what standing there needs (tan 17-25 deg = 0.31-0.47)."""
+    choice = controller_cfg.get("friction_pyramid", "plan")
+    if choice == "plan":
+        return plans_mu
+    if choice != "world":
+        raise ConfigError(f"controller.friction_pyramid = {choice!r} is neither 'plan' nor 'world'")
+    use_max = float(cfg["contact"].get("friction_use_max", 1.0))
+    return use_max * float(cfg["sim"]["friction_coefficient"]) / math.sqrt(2.0)
+
+
 class WholeBodyController:
     """Inverse dynamics of the Pinocchio Talos model (``lgrhp_core.talos``), joints in Pinocchio order.
 
@@ -100,6 +115,7 @@ class WholeBodyController:
         else:  # "sole": the whole sole and the whole pyramid
             self.mu = margins.friction_coefficient
             self.corners_sole = self.talos.foot.corners_sole.copy()
+        self.mu = controller_friction_coefficient(self.cfg, cfg, self.mu)
         self.tau_max = np.array(self.model.effortLimit[6:])
         self.q_posture = self.talos.q_reference.copy()
         self.joint_names = [self.model.names[i] for i in range(2, self.model.njoints)]

@@ -160,3 +160,19 @@ def test_an_unknown_contact_margins_mode_is_refused(monkeypatch):
     finally:
         monkeypatch.delenv("LGRHP_CONFIG_PATCH")
         load_config.cache_clear()
+
+
+def test_the_friction_pyramid_is_the_plans_or_the_largest_inside_the_world_s_cone():
+    """controller.friction_pyramid: plan keeps the plans' mu; world the largest 4-facet pyramid
+    inside the simulator's elliptic cone (each diagonal, sqrt(2) mu, on the cone), times the
+    friction share; anything else is refused naming the key."""
+    from lgrhp_controller.tsid import controller_friction_coefficient
+    from lgrhp_core.config import ConfigError
+
+    cfg = {"contact": {"friction_use_max": 0.9}, "sim": {"friction_coefficient": 0.5}}
+    assert controller_friction_coefficient({}, cfg, 0.27) == 0.27
+    assert controller_friction_coefficient({"friction_pyramid": "plan"}, cfg, 0.27) == 0.27
+    mu = controller_friction_coefficient({"friction_pyramid": "world"}, cfg, 0.27)
+    assert np.hypot(mu, mu) == pytest.approx(0.9 * 0.5)  # a corner force's diagonal reaches the cone's share
+    with pytest.raises(ConfigError, match="controller.friction_pyramid = 'cone' is neither 'plan' nor 'world'"):
+        controller_friction_coefficient({"friction_pyramid": "cone"}, cfg, 0.27)

@@ -163,6 +163,12 @@ controller:
   # the centre-of-pressure and friction margins the QP keeps: plan (contact.cop_margin_m and
   # contact.friction_use_max, the plans' own) or sole (the whole sole and pyramid)
   contact_margins: plan
+  # the mu of the QP's friction pyramids: plan (the plans' own, contact.friction_coefficient x
+  # friction_use_max) or world (the largest 4-facet pyramid inside the simulator's elliptic cone,
+  # sim.friction_coefficient / sqrt(2), x friction_use_max: the controller uses what the ground has).
+  # world: 105 of 120 CS2 windows walked in physics against 94, 22 falls against 31 (the plans' 0.3
+  # along the large slope is what standing on it takes; benchmarks/physics/README.md)
+  friction_pyramid: world
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
   min_normal_force_n: 0.0
   # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
