@@ -126,7 +126,9 @@ class Controller(Node):
         qos = topics.stream_qos()
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self.pub_cmd = self.create_publisher(JointCommand, topics.JOINT_COMMAND, qos, event_callbacks=quiet)
-        self.pub_track = self.create_publisher(TrackingError, topics.TRACKING_ERROR, qos, event_callbacks=quiet)
+        # transient local: the recorder gets the samples published before it matched (history_qos)
+        self.pub_track = self.create_publisher(TrackingError, topics.TRACKING_ERROR, topics.history_qos(topics.TRACKING_DEPTH),
+                                               event_callbacks=quiet)
         self.pub_step = self.create_publisher(StepStartMsg, topics.STEP_START, topics.history_qos(), event_callbacks=quiet)
         # raw: a state in the model's joint order is read off its bytes (lgrhp_ros.wire)
         self.create_subscription(RobotState, topics.ROBOT_STATE, self.on_state, qos, raw=True)

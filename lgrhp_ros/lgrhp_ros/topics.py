@@ -27,6 +27,10 @@ MARKERS = "/lgrhp/markers"                     # scene -> Foxglove, the bag (vis
 
 #: depth of the per-cycle topics (plans, reports, starts, objectives): a few cycles of backlog
 CYCLE_DEPTH = 10
+#: the controller's tracking errors kept for a late subscriber: 20 s of simulated time at the
+#: controller's 100 Hz. Under load the recorder discovered the controller after the robot had
+#: fallen (2.4 s into a run) and the bag held none of the run's tracking samples.
+TRACKING_DEPTH = 2000
 
 
 def latched_qos() -> QoSProfile:
