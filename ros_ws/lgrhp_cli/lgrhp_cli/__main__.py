@@ -235,7 +235,15 @@ def cmd_test(args: argparse.Namespace) -> int:
     # themselves.
     workers = os.environ.get("LGRHP_TEST_WORKERS") or str(min(os.cpu_count() or 1, TEST_WORKERS))
     tests = subprocess.call([*base, "-n", workers, "--dist", "worksteal", "-m", "not alone"], cwd=root)
-    alone = subprocess.call([*base, "-m", "alone"], cwd=root)
+    # only the files that mark a test "alone" are collected again (collecting them all imports
+    # every package's tests, seconds of the run)
+    import configparser
+
+    ini = configparser.ConfigParser()
+    ini.read(root / "pytest.ini")
+    test_files = [path for folder in ini["pytest"]["testpaths"].split() for path in sorted((root / folder).glob("test_*.py"))]
+    alone_files = [str(path) for path in test_files if "pytest.mark.alone" in path.read_text()]
+    alone = subprocess.call([*base, "-m", "alone", *alone_files], cwd=root) if alone_files else 0
     tests = tests or (0 if alone == NO_TESTS_COLLECTED else alone)
     if lint:
         print("lint (ruff) FAILED: see above (ruff check --fix fixes the import order)", flush=True)
