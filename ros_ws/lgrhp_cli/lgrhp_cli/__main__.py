@@ -207,15 +207,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
-#: pytest-xdist workers of the whole suite: one per core, at most this many (each graph test runs
-#: six processes of its own)
-TEST_WORKERS = 4
+#: pytest-xdist workers of the whole suite by default (LGRHP_TEST_WORKERS=N for more): one. Two
+#: workers on two cores took the suite from 721 s to ~420 s, but some tests are not yet reliable
+#: beside another graph (a Fast DDS segment count, a profile written on SIGINT; CHANGELOG.md)
+TEST_WORKERS = 1
 #: pytest's exit status when a selection holds no test
 NO_TESTS_COLLECTED = 5
 
 
 def cmd_test(args: argparse.Namespace) -> int:
-    """The lint (ruff, configured in ruff.toml), then pytest on one worker per core; fails when
+    """The lint (ruff, configured in ruff.toml), then pytest (LGRHP_TEST_WORKERS workers); fails when
     either fails. With pytest arguments (a subset of the tests) the lint is skipped and pytest
     runs in this process (add ``-n 2`` for workers)."""
     root = repo_root()
@@ -228,13 +229,13 @@ def cmd_test(args: argparse.Namespace) -> int:
     base = [sys.executable, "-P", "-m", "pytest", "-c", str(root / "pytest.ini"), "--rootdir", str(root)]
     if args.pytest_args:
         return subprocess.call([*base, *args.pytest_args], cwd=root) or lint
-    # the whole suite on one worker per core (pytest-xdist; at most TEST_WORKERS): most tests wait
-    # on processes, discovery or a graph's clock, so two graphs share two cores well. Work
-    # stealing: a worker that is done takes pending tests from the other, not the slow tail last.
+    # the whole suite on TEST_WORKERS pytest-xdist workers (work stealing: a worker that is done
+    # takes pending tests from the other, not the slow tail last)
     # Then the tests marked "alone" (a deadline's precision in wall time), with the machine to
     # themselves.
-    workers = os.environ.get("LGRHP_TEST_WORKERS") or str(min(os.cpu_count() or 1, TEST_WORKERS))
-    tests = subprocess.call([*base, "-n", workers, "--dist", "worksteal", "-m", "not alone"], cwd=root)
+    workers = int(os.environ.get("LGRHP_TEST_WORKERS") or TEST_WORKERS)
+    parallel = ["-n", str(workers), "--dist", "worksteal"] if workers > 1 else []
+    tests = subprocess.call([*base, *parallel, "-m", "not alone"], cwd=root)
     # only the files that mark a test "alone" are collected again (collecting them all imports
     # every package's tests, seconds of the run)
     import configparser
