@@ -253,7 +253,7 @@ def test_a_fall_is_the_run_s_verdict_in_text_json_and_exit_status(tmp_path):
 
 @pytest.mark.alone  # a solve stopped within 50 ms of its deadline: not beside another graph
 def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_path):
-    """Cycle 0 gets 0.3 s while the robot stands (the controller's standing_budget_s), less than the
+    """Cycle 0 gets 0.1 s while the robot stands (the controller's standing_budget_s), far less than the
     1-step-PH baseline needs: every attempt is stopped at its deadline, the robot stands (a late
     plan is never executed), the cycle is planned again from the standing state, and after the
     third attempt the episode has failed and the run's verdict says so."""
@@ -268,7 +268,7 @@ def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_pat
         "planner": f"{venv_script('lgrhp-planner')} --ros-args -p method:=baseline -p prediction_steps:=1 "
                    f"-p wait_for_subscribers_s:=10.0 {sim_time}",
         "sim": f"{venv_script('lgrhp-sim')} --ros-args -p wait_for_recorder_s:=20.0",
-        "controller": f"{venv_script('lgrhp-controller')} --ros-args -p expected_cycles:=2 -p standing_budget_s:=0.3 "
+        "controller": f"{venv_script('lgrhp-controller')} --ros-args -p expected_cycles:=2 -p standing_budget_s:=0.1 "
                       f"-p fallback_stand_s:=0.5",
     }
     proc = processes.start("launcher", [LAUNCHER, "--run-dir", str(tmp_path / "run"), "--domain-id", ros_env["ROS_DOMAIN_ID"],
@@ -282,7 +282,7 @@ def test_missed_deadlines_fall_back_and_fail_the_run(processes, ros_env, tmp_pat
     assert all("TIMEOUT" in s.reason for s in steps if s.mode == FALLBACK)
     assert not any(s.mode == EXECUTING for s in steps)
     for row in loop["cycles"]:  # each solve stopped by its deadline (the compute time is charged)
-        assert row["status"] == "TIMEOUT" and row["compute_s"] <= row["budget_s"] + 0.05 and row["budget_s"] == pytest.approx(0.3)
+        assert row["status"] == "TIMEOUT" and row["compute_s"] <= row["budget_s"] + 0.05 and row["budget_s"] == pytest.approx(0.1)
     assert not tracking_summary(bag)["fell"]
     assert "cycle 0 had no valid plan at 3 step starts in a row" in (tmp_path / "run" / "logs" / "controller.log").read_text()
     problems = run_verdict(argparse.Namespace(no_sim=False), bag, 2, 0)

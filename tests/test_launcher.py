@@ -134,14 +134,27 @@ def test_run_refuses_a_domain_id_out_of_range_or_in_use(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def _fastdds_segments_of(pid: int) -> set[str]:
+    """The Fast DDS segments in /dev/shm a process has mapped: its own, not the port files that
+    every participant of a domain shares (another graph's may hold those)."""
+    paths = {line.split()[-1] for line in Path(f"/proc/{pid}/maps").read_text().splitlines() if "/dev/shm/" in line}
+    return {path for path in paths if path.startswith("/dev/shm/fastrtps_") and not path.startswith("/dev/shm/fastrtps_port")}
+
+
 def test_the_shared_memory_of_a_killed_node_is_removed(processes, ros_env):
     """A node killed with SIGKILL cannot remove its Fast DDS segment from /dev/shm;
-    clean_shared_memory (run after every graph run and test session) does."""
+    clean_shared_memory (run after every graph run and test session) does.
+
+    Only this node's own files are checked: another graph may run beside this test (the suite's
+    parallel workers), and its segments come and go on their own."""
     from lgrhp_ros.env import clean_shared_memory
 
-    clean_shared_memory()
     proc = processes.start("terrain", [venv_script("lgrhp-terrain")], env=ros_env)
     wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
+    segments = _fastdds_segments_of(proc.pid)
+    assert segments, "the terrain node maps no Fast DDS segment in /dev/shm"
     processes.stop(proc, signal.SIGKILL)
-    assert clean_shared_memory() >= 1, "the killed node left no segment to remove"
-    assert clean_shared_memory() == 0, "a segment survived the clean"
+    assert all(os.path.exists(f) for f in segments), "a killed node removed its own segments"
+    clean_shared_memory()  # (another graph's clean, beside this test, may remove them first)
+    survivors = sorted(f for f in segments if os.path.exists(f))
+    assert not survivors, f"segments of the killed node survived the clean: {survivors}"

@@ -38,6 +38,8 @@ def test_a_node_writes_its_profile_when_asked(processes, ros_env, tmp_path):
     proc = processes.start("profiled", [venv_script("lgrhp-terrain")], env={**ros_env, "LGRHP_PROFILE_DIR": str(profiles)})
     wait_for(lambda: "published terrain" in proc.log_path.read_text(), 60, what="the terrain node's start")
     assert processes.stop(proc) == 0, proc.log_path.read_text()
+    written = sorted(profiles.glob("*"))
+    assert (profiles / "terrain.pstats").exists(), f"no profile in {written}; log:\n{proc.log_path.read_text()}"
     stats = pstats.Stats(str(profiles / "terrain.pstats"))
     # the node's own work is in it (the SIGINT may come before the spin's first wait)
     assert any(name == "_publish_next" and file.endswith("terrain_node.py") for file, _, name in stats.stats), \

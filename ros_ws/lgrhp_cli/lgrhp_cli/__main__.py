@@ -207,10 +207,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
-#: pytest-xdist workers of the whole suite by default (LGRHP_TEST_WORKERS=N for more): one. Two
-#: workers on two cores took the suite from 721 s to ~420 s, but some tests are not yet reliable
-#: beside another graph (a Fast DDS segment count, a profile written on SIGINT; CHANGELOG.md)
-TEST_WORKERS = 1
+#: pytest-xdist workers of the whole suite by default (LGRHP_TEST_WORKERS=N for another count):
+#: two, one per core, took the suite from 721 s to ~370 s; three made synchronized graphs miss
+#: deadlines on two cores
+TEST_WORKERS = 2
 #: pytest's exit status when a selection holds no test
 NO_TESTS_COLLECTED = 5
 
@@ -235,7 +235,8 @@ def cmd_test(args: argparse.Namespace) -> int:
     # themselves.
     workers = int(os.environ.get("LGRHP_TEST_WORKERS") or TEST_WORKERS)
     parallel = ["-n", str(workers), "--dist", "worksteal"] if workers > 1 else []
-    tests = subprocess.call([*base, *parallel, "-m", "not alone"], cwd=root)
+    # --durations: the slowest tests, where the suite's time goes
+    tests = subprocess.call([*base, *parallel, "--durations=15", "-m", "not alone"], cwd=root)
     # only the files that mark a test "alone" are collected again (collecting them all imports
     # every package's tests, seconds of the run)
     import configparser
