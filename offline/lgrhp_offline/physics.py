@@ -421,15 +421,24 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "physics.json"
     rows = json.loads(store.read_text()) if store.exists() else []
+    # a folder holds the runs of one configuration: resuming it under another patch would mix them
+    from lgrhp_core.config import PATCH_ENV
+
+    patch = os.environ.get(PATCH_ENV, "")
+    made_with = {r.get("config_patch", "") for r in rows}
+    if made_with and made_with != {patch}:
+        parser.error(f"{store} holds runs made with {PATCH_ENV}={' or '.join(map(repr, sorted(made_with)))}, "
+                     f"this run has {patch!r}: use another --out (or delete {store})")
     steps = args.prediction_steps if args.method != "lgrhp" else 1
     have = {(r["family"], r["seed"], r["method"], r["prediction_steps"], r.get("trial", 0)) for r in rows}
     tasks = [(args.family, s, args.method, steps, str(args.checkpoints) if args.checkpoints else None, args.cycles, k)
              for k in range(args.trials) for s in args.seeds if (args.family, s, args.method, steps, k) not in have]
     for row in tqdm(make_executor(args.workers, args.scheduler, spawn=True).map_unordered(episode_task, tasks),
                     total=len(tasks), desc="physics runs", unit="run"):
-        rows.append(row)
+        rows.append({**row, "config_patch": patch})
         store.write_text(json.dumps(rows, indent=1) + "\n")
     text = table(rows)
-    (args.out / "physics.md").write_text(f"`./lgrhp physics {' '.join(argv or [])}`\n\n{text}\n")
+    command = f"{PATCH_ENV}='{patch}' " * bool(patch) + f"./lgrhp physics {' '.join(argv or [])}"
+    (args.out / "physics.md").write_text(f"`{command}`\n\n{text}\n")
     print(text)
     return 0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from lgrhp_core.cycle import ONLINE
 from lgrhp_core.terrain_gen import generate_terrain
 from lgrhp_offline import physics
@@ -38,6 +40,19 @@ def test_physics_command_table_trials_and_resume(tmp_path, capsys):
     assert rows2[0] == rows[0] and [r["trial"] for r in rows2] == [0, 1]
     text = (tmp_path / "physics.md").read_text()
     assert "| flat | LG-RHP | 1 | 2 | 2 | 2 | 2 | 0 | 1 | 0 |" in text and "| 2/2 (2) | 2, 2 of 2 |" in text
+
+
+def test_a_physics_folder_is_not_resumed_under_another_config_patch(tmp_path, monkeypatch, capsys):
+    """The rows record LGRHP_CONFIG_PATCH; a rerun with another patch would mix two settings in
+    one table, so it is refused, naming both."""
+    store = tmp_path / "physics.json"
+    store.write_text(json.dumps([{"family": "flat", "seed": 0, "method": "lgrhp", "prediction_steps": 1, "trial": 0,
+                                  "config_patch": '{"controller": {"gains": {"com_kp": 30.0}}}'}]))
+    monkeypatch.setenv("LGRHP_CONFIG_PATCH", '{"controller": {"gains": {"com_kp": 40.0}}}')
+    with pytest.raises(SystemExit):
+        physics.main(["--family", "flat", "--seeds", "0", "--cycles", "1", "--workers", "1", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert "com_kp\": 30.0" in err and "com_kp\": 40.0" in err and "use another --out" in err
 
 
 def test_a_trial_nudges_the_start_and_trial_0_does_not():
