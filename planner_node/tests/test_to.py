@@ -76,3 +76,40 @@ def test_fast_step_computation_keeps_the_solution(lgrhp_to, baseline3_to):
     assert abs(checked_solver.stats()["iter_count"] - fast.iterations) <= 1
     assert float(checked["f"]) == pytest.approx(fast.cost, rel=1e-6)
     np.testing.assert_allclose(np.array(checked["x"]).ravel(), fast.raw["x"], atol=1e-3)
+
+
+def test_the_com_height_cost_lifts_the_plans_crouch(baseline1_to, monkeypatch):
+    """planner.com_height (off by default, weight 0): a weight pulls the planned CoM toward
+    nominal_m above the footholds in contact; the plan stays valid. Flat ground, one step."""
+    import json
+
+    import lgrhp_core.config as config
+    from lgrhp_planner.to.formulation import baseline
+
+    terrain = generate_terrain("flat", 0)
+    nominal_m = 0.86
+    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"com_height": {"nominal_m": nominal_m, "weight": 3000.0}}}))
+    config.load_config.cache_clear()
+    try:
+        lifted_to = baseline(1).build()
+    finally:
+        monkeypatch.delenv(config.PATCH_ENV)
+        config.load_config.cache_clear()
+    assert "com_height" in lifted_to.builder.costs and "com_height" not in baseline1_to.builder.costs
+    heights = []
+    for compiled in (baseline1_to, lifted_to):
+        _, result = RhpLoop(compiled.form, online=False, compiled=compiled).run_cycle(terrain, initial_start(terrain), None)
+        assert result.converged and violations(check_plan(result.plan, terrain)) == {}
+        heights.append(result.plan.com_pos_w[:, 2] - result.plan.foot_pos_w[0][2])
+    free, lifted = heights
+    assert np.abs(lifted - nominal_m).mean() < 0.5 * np.abs(free - nominal_m).mean(), (free.min(), lifted.min())
+
+
+@pytest.mark.parametrize("given, named", [({"reference": "highest"}, "reference"), ({"weight": -1.0}, "weight"),
+                                          ({"nominal_m": 0.0}, "nominal_m"), ({"gain": 1.0}, "unknown keys")])
+def test_a_bad_com_height_setting_is_refused_naming_its_key(given, named):
+    from lgrhp_core.config import ConfigError
+    from lgrhp_planner.to.formulation import com_height_settings
+
+    with pytest.raises(ConfigError, match=named):
+        com_height_settings({"com_height": given})

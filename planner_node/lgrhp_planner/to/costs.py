@@ -15,6 +15,32 @@ def running_cost(b: NlpBuilder, sch: Schedule, x, T, accelerations: list) -> Non
         b.add_cost("running", tau * (ca.sumsqr(acc) + ca.sumsqr(x[6:9, k])))
 
 
+def com_height_cost(b: NlpBuilder, sch: Schedule, x, T, foot_pos: dict, nominal_m: float, weight: float,
+                    single_support_only: bool = False, reference: str = "mean") -> None:
+    """weight sum_k tau_k (c_z,k - z_feet,k - nominal_m)^2: the CoM kept near a nominal height above
+    the mean height of the footholds in contact at knot k (world z; each interval's right knot).
+
+    Without it the plans' CoM sits wherever the kinematic polytopes allow, down to 0.51 m above a
+    sole (0.88 m standing), and the robot meets such a crouch with 110-137 deg of knee flexion, a
+    forward-pitched torso and its hip-pitch torque at the limit (traced CS2 falls)."""
+    if weight <= 0.0:
+        return
+    for k in range(sch.num_intervals):
+        q = sch.phase_of_interval(k)
+        feet = sch.contacts(q)
+        if single_support_only and len(feet) > 1:
+            continue
+        if reference == "lowest" and len(feet) == 2:
+            # the lower foothold's height, smoothed where the two are level: min(a, b) =
+            # (a + b - |a - b|) / 2 with |d| ~ sqrt(d^2 + 1 mm^2)
+            a, c = foot_pos[feet[0]][2], foot_pos[feet[1]][2]
+            z_feet = 0.5 * (a + c - ca.sqrt((a - c) ** 2 + 1e-6))
+        else:
+            z_feet = sum(foot_pos[j][2] for j in feet) / len(feet)
+        tau = T[q] / sch.knots_per_phase
+        b.add_cost("com_height", weight * tau * (x[2, k + 1] - z_feet - nominal_m) ** 2)
+
+
 def goal_terminal_cost(b: NlpBuilder, x, goal_state, weight: float) -> None:
     """weight |x_T - x_goal|^2 (baseline)."""
     b.add_cost("terminal_goal", weight * ca.sumsqr(x[:, -1] - goal_state))

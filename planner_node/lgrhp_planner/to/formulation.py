@@ -65,6 +65,26 @@ class Formulation:
 _BUILT: dict = {}
 
 
+def com_height_settings(planner_cfg: dict) -> dict:
+    """``planner.com_height``, checked: nominal_m > 0 [m], weight >= 0, single_support_only, and
+    reference 'mean' or 'lowest' (of the footholds in contact). Raises ConfigError naming the key."""
+    from lgrhp_core.config import ConfigError
+
+    given = dict(planner_cfg.get("com_height") or {})
+    out = {"nominal_m": float(given.pop("nominal_m", 0.8)), "weight": float(given.pop("weight", 0.0)),
+           "single_support_only": bool(given.pop("single_support_only", False)),
+           "reference": str(given.pop("reference", "mean"))}
+    if given:
+        raise ConfigError(f"planner.com_height: unknown keys {sorted(given)}")
+    if not (out["nominal_m"] > 0.0 and np.isfinite(out["nominal_m"])):
+        raise ConfigError(f"planner.com_height.nominal_m = {out['nominal_m']} must be a positive height [m]")
+    if not (out["weight"] >= 0.0 and np.isfinite(out["weight"])):
+        raise ConfigError(f"planner.com_height.weight = {out['weight']} must be finite and >= 0")
+    if out["reference"] not in ("mean", "lowest"):
+        raise ConfigError(f"planner.com_height.reference = {out['reference']!r} is neither 'mean' nor 'lowest'")
+    return out
+
+
 def baseline(prediction_steps: int, **kw) -> Formulation:
     """The executed step plus ``prediction_steps`` steps of prediction horizon, goal terminal cost."""
     kw.setdefault("solver", str(load_config()["planner"]["solver"]))
@@ -155,6 +175,9 @@ class CompiledTO:
         con.com_kinematics(b, sch, x, foot_pos, rotations, mirror, self.poly.A,
                            self.poly.b + float(pc.get("com_polytope_slack_m", 0.0)))
         costs.running_cost(b, sch, x, T, acc)
+        height = com_height_settings(pc)
+        costs.com_height_cost(b, sch, x, T, foot_pos, height["nominal_m"], height["weight"],
+                              height["single_support_only"], height["reference"])
         if self.form.terminal == "goal":
             goal = b.parameter("goal", (9,))
             costs.goal_terminal_cost(b, x, goal, float(pc["goal_weight"]))
