@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from planner_helpers import under_config_patch
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from lgrhp_planner.kinematics import POLYTOPE_FILES, generate, load_polytope
@@ -39,15 +40,8 @@ def test_the_committed_polytopes_reproduce_from_the_model_and_lie_inside_what_ta
 
 
 def test_a_polytope_is_chosen_by_name_and_an_unknown_name_is_refused(monkeypatch):
-    import lgrhp_core.config as config
-
     assert np.array_equal(load_polytope().b, load_polytope("inner").b)  # the configuration's default
-    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"com_polytope": "grown"}}))
-    config.load_config.cache_clear()
-    try:
-        assert np.array_equal(load_polytope().b, load_polytope("grown").b)
-    finally:
-        monkeypatch.delenv(config.PATCH_ENV)
-        config.load_config.cache_clear()
+    chosen = under_config_patch(monkeypatch, {"planner": {"com_polytope": "grown"}}, load_polytope)
+    assert np.array_equal(chosen.b, load_polytope("grown").b)
     with pytest.raises(ValueError, match="unknown CoM polytope 'outer'"):
         load_polytope("outer")

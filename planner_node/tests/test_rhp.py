@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from planner_helpers import under_config_patch
 
 from lgrhp_core.cycle import FAILED, ONLINE, TIMEOUT
 from lgrhp_core.terrain import ContactSurface, Terrain
@@ -93,18 +94,9 @@ def test_a_primal_dual_warm_start_gives_the_same_plans(baseline1_to, monkeypatch
     """planner.ipopt.dual_warm_start: the warm-started cycles (the solution of two cycles before)
     reuse its multipliers too. The TO is not convex, so Ipopt may stop at a neighbouring local
     optimum: every plan is valid and its cost within 0.5% of the primal warm start's."""
-    import json
-
-    import lgrhp_core.config as config
     from lgrhp_planner.to.formulation import baseline
 
-    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"ipopt": {"dual_warm_start": False}}}))
-    config.load_config.cache_clear()
-    try:
-        primal_to = baseline(1).build()
-    finally:
-        monkeypatch.delenv(config.PATCH_ENV)
-        config.load_config.cache_clear()
+    primal_to = under_config_patch(monkeypatch, {"planner": {"ipopt": {"dual_warm_start": False}}}, lambda: baseline(1).build())
     assert primal_to.warm_solver is None and baseline1_to.warm_solver is not None  # the default: on
     primal = RhpLoop(primal_to.form, online=False, compiled=primal_to).run_episode(TERRAIN, max_cycles=5)
     dual = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to).run_episode(TERRAIN, max_cycles=5)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from planner_helpers import terrain_with_step_slope
+from planner_helpers import terrain_with_step_slope, under_config_patch
 
 from lgrhp_core.terrain_gen import generate_terrain
 from lgrhp_planner.checker import check_plan, violations
@@ -81,20 +81,12 @@ def test_fast_step_computation_keeps_the_solution(lgrhp_to, baseline3_to):
 def test_the_com_height_cost_lifts_the_plans_crouch(baseline1_to, monkeypatch):
     """planner.com_height (off by default, weight 0): a weight pulls the planned CoM toward
     nominal_m above the footholds in contact; the plan stays valid. Flat ground, one step."""
-    import json
-
-    import lgrhp_core.config as config
     from lgrhp_planner.to.formulation import baseline
 
     terrain = generate_terrain("flat", 0)
     nominal_m = 0.86
-    monkeypatch.setenv(config.PATCH_ENV, json.dumps({"planner": {"com_height": {"nominal_m": nominal_m, "weight": 3000.0}}}))
-    config.load_config.cache_clear()
-    try:
-        lifted_to = baseline(1).build()
-    finally:
-        monkeypatch.delenv(config.PATCH_ENV)
-        config.load_config.cache_clear()
+    lifted_to = under_config_patch(monkeypatch, {"planner": {"com_height": {"nominal_m": nominal_m, "weight": 3000.0}}},
+                                   lambda: baseline(1).build())
     assert "com_height" in lifted_to.builder.costs and "com_height" not in baseline1_to.builder.costs
     heights = []
     for compiled in (baseline1_to, lifted_to):
