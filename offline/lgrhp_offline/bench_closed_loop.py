@@ -184,6 +184,8 @@ def _pct(a: int, b: int) -> str:
 
 
 def table(rows: list[dict], offline: dict) -> str:
+    from lgrhp_offline.contact_margins import format_mm
+
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
              "window walked | fell | CoM RMS | worst landing | CoP margin planned / measured (step) | friction use planned / "
              "measured | real-time factor | controller tick (publishing; on a core) | offline on time | machine |",
@@ -202,8 +204,8 @@ def table(rows: list[dict], offline: dict) -> str:
         lines.append(
             f"| {r['terrain']} | {r['method']} | {r['mode']} | {r['exit']} | {r['on_time']}/{r['cycles']} | "
             f"{r['deadlines_missed']} | {r['fallbacks']} | {r['steps_walked']}/{r['episode_steps']} | "
-            f"{'yes' if crossed(r) else 'no'} | {'YES' if r['fell'] else 'no'} | {1000 * r['com_rms_m']:.1f} mm | "
-            f"{1000 * r['landing_max_m']:.1f} mm | {_margins_text(r.get('contact_minima'))} | "
+            f"{'yes' if crossed(r) else 'no'} | {'YES' if r['fell'] else 'no'} | {format_mm(r['com_rms_m'])} mm | "
+            f"{format_mm(r['landing_max_m'])} mm | {_margins_text(r.get('contact_minima'))} | "
             f"{r['real_time_factor']:.2f} | {tick_text} | {_pct(on, n)} | "
             f"{_machine(r)} |")
     return "\n".join(lines)
