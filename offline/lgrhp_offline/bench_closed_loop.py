@@ -42,6 +42,7 @@ import numpy as np
 
 from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
 from lgrhp_offline.analysis import sim_rtf
+from lgrhp_offline.contact_margins import format_mm, format_use, margin_minima, step_margins
 from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
 from lgrhp_offline.paths import EVALUATION_DIR
 from lgrhp_offline.results import publish
@@ -137,7 +138,6 @@ def walk(family: str, seed: int, method: str, mode: str, work: Path) -> dict:
     from lgrhp_core.terrain_gen import episode_window, generate_terrain
     from lgrhp_offline.analysis import node_cpu_times, run_outcome
     from lgrhp_offline.bench_controller import python_loop_s
-    from lgrhp_offline.contact_margins import margin_minima, step_margins
 
     name = f"{family}_{seed:05d}_{method}_{mode}"
     machine_s = python_loop_s()  # the machine's speed just before the run (it changes by the hour)
@@ -184,8 +184,6 @@ def _pct(a: int, b: int) -> str:
 
 
 def table(rows: list[dict], offline: dict) -> str:
-    from lgrhp_offline.contact_margins import format_mm
-
     lines = ["| terrain | method | mode | exit | cycles on time | deadlines missed | fallbacks | steps walked | "
              "window walked | fell | CoM RMS | worst landing | CoP margin planned / measured (step) | friction use planned / "
              "measured | real-time factor | controller tick (publishing; on a core) | offline on time | machine |",
@@ -214,8 +212,6 @@ def table(rows: list[dict], offline: dict) -> str:
 def _margins_text(minima: dict | None) -> str:
     """"12.1 / -0.5 mm (3) | 0.42 / 1.10": the run's smallest CoP margins, planned and measured,
     the step of the measured one, and its largest friction uses (older runs: -)."""
-    from lgrhp_offline.contact_margins import format_mm, format_use
-
     if not minima:
         return "- | -"
     step = f" ({minima['worst_cop_cycle']})" if minima.get("worst_cop_cycle", -1) >= 0 else ""
@@ -261,7 +257,6 @@ def totals(rows: list[dict], offline: dict) -> str:
 def _group_margins(minima: list) -> str:
     """The smallest CoP margins and largest friction uses over a group of runs (planned /
     measured), from the runs that recorded them."""
-    from lgrhp_offline.contact_margins import format_mm, format_use
 
     minima = [m for m in minima if m]
     if not minima:

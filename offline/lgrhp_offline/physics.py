@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import PATCH_ENV
 from lgrhp_core.margins import contact_margins as plan_margins
 from lgrhp_offline import contact_margins as margins
 
@@ -422,8 +423,6 @@ def main(argv: list[str] | None = None) -> int:
     store = args.out / "physics.json"
     rows = json.loads(store.read_text()) if store.exists() else []
     # a folder holds the runs of one configuration: resuming it under another patch would mix them
-    from lgrhp_core.config import PATCH_ENV
-
     patch = os.environ.get(PATCH_ENV, "")
     made_with = {r.get("config_patch", "") for r in rows}
     if made_with and made_with != {patch}:
