@@ -26,7 +26,7 @@ def cluster():
 
 
 def test_a_tiny_datagen_gives_the_same_shards_on_dask_and_on_the_local_pool(tmp_path, cluster):
-    args = ["--cs1", "2", "--cs2", "0", "--max-cycles", "2"]
+    args = ["--cs1", "2", "--cs2", "0", "--max-cycles", "1"]  # one ground-truth cycle per terrain: the test is about the engines
     assert datagen_main([*args, "--workers", "1", "--out", str(tmp_path / "local")]) == 0
     assert datagen_main([*args, "--scheduler", cluster, "--out", str(tmp_path / "dask")]) == 0
     local = sorted((tmp_path / "local" / "CS1").glob("shard_*.npz"))

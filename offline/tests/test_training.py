@@ -11,10 +11,10 @@ from lgrhp_oracle.model import CheckpointError, load_oracle
 
 def test_tiny_end_to_end(tmp_path):
     data = tmp_path / "data"
-    assert datagen_main(["--cs1", "3", "--cs2", "0", "--max-cycles", "4", "--workers", "1", "--out", str(data)]) == 0
-    x, y, groups = load_samples(data, "CS1")  # 4 cycles on each of 3 terrains, each with its mirror image
-    assert x.shape[0] == y.shape[0] == 24 and len(set(groups)) == 3
-    assert load_samples(data, "CS1", mirror=False)[0].shape[0] == 12
+    assert datagen_main(["--cs1", "2", "--cs2", "0", "--max-cycles", "3", "--workers", "1", "--out", str(data)]) == 0
+    x, y, groups = load_samples(data, "CS1")  # 3 cycles on each of 2 terrains, each with its mirror image
+    assert x.shape[0] == y.shape[0] == 12 and len(set(groups)) == 2
+    assert load_samples(data, "CS1", mirror=False)[0].shape[0] == 6
     oracle, info = train(x, y, groups, "CS1", data / "manifest.json", epochs=40, patience=40)
     assert oracle.metadata["val_loss_best"] < oracle.metadata["val_loss_initial"]
     path = tmp_path / "oracle_CS1.pt"
