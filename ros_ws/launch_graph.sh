@@ -8,7 +8,8 @@
 # (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), the domain id ID and the log folder
 # DIR/logs (ROS_LOG_DIR), and each writes its output to DIR/logs/NAME.log.
 #
-# The run ends, and every node is stopped (SIGINT, then SIGTERM, then SIGKILL), when:
+# The run ends, and every node is stopped (SIGINT, then SIGTERM, then SIGKILL, each after
+# LGRHP_STOP_GRACE_S seconds, default 10, as launch_ros's sigterm_timeout), when:
 #   - Ctrl-C or SIGTERM reaches this script               -> exit 130 / 143
 #   - --duration SEC have passed                            -> exit 0
 #   - a node exits with status 0 (it finished its job)      -> exit 0
@@ -26,7 +27,7 @@ while [ $# -gt 0 ]; do
     --run-dir) run_dir="$2"; shift 2 ;;
     --domain-id) domain_id="$2"; shift 2 ;;
     --duration) duration="$2"; shift 2 ;;
-    --help|-h) sed -n '2,20p' "$0"; exit 0 ;;
+    --help|-h) sed -n '2,21p' "$0"; exit 0 ;;
     --) shift; break ;;
     -*) echo "launch_graph: unknown option $1" >&2; exit 2 ;;
     *) break ;;
@@ -76,7 +77,7 @@ stop_all() {
       pid=${pid_of[$name]}
       alive "$pid" && kill -s "$sig" -- "-$pid" 2>/dev/null
     done
-    deadline=$(( SECONDS + 10 ))
+    deadline=$(( SECONDS + ${LGRHP_STOP_GRACE_S:-10} ))
     [ "$sig" = KILL ] && deadline=$(( SECONDS + 2 ))
     while [ $SECONDS -lt $deadline ]; do
       local any=0

@@ -90,9 +90,13 @@ def test_crashing_node_is_named_and_stops_the_rest(processes, ros_env, tmp_path)
 def test_node_that_ignores_sigint_is_still_stopped(processes, ros_env, tmp_path):
     nodes = {"stubborn": f"{sys.executable} -c 'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); "
                          f"signal.signal(signal.SIGTERM, signal.SIG_IGN); time.sleep(600)'"}
+    ros_env = dict(ros_env, LGRHP_STOP_GRACE_S="2")  # SIGINT, 2 s, SIGTERM, 2 s, SIGKILL
+    t0 = time.monotonic()
     proc, marker = _launch(processes, ros_env, tmp_path, nodes, "--duration", "1")
     assert proc.wait(timeout=60) == 0
     _assert_no_process_left(marker)
+    assert time.monotonic() - t0 < 20  # the grace periods asked for, not the default 10 s each
+    assert "nodes still running after SIGTERM, escalating" in proc.log_path.read_text()
 
 
 def test_bad_terrain_file_fails_with_named_node(processes, ros_env, tmp_path):

@@ -5,8 +5,15 @@ measured centroidal state and sole poses at t_k, when step k (the plan of cycle 
 executing. Cycle k+1 is planned from it, while step k executes; its step starts at the end of
 step k, t_k + duration of step k, which is its deadline. At t_k both feet are on the ground:
 
-- the foot that swings in cycle k+1 (it landed in step k-1) starts where it really is: its
-  measured sole, brought down to its surface's plane;
+- the foot that swings in cycle k+1 (it landed in step k-1) starts where the executing plan has
+  it, unless its measured sole (brought down to its surface's plane) is more than
+  ``SWING_FOOT_SNAP_M`` from there (it slipped, or was pushed): then where it really is. In the
+  TO that foot only bounds the pre-swing CoM (its kinematic polytope) and carries the pre-swing
+  forces; the controller lifts it from its measured pose either way. A few mm matter: the plans
+  leave the CoM at the front of that foot's polytope at lift-off, and a foot measured 7-9 mm
+  behind and inside its planned spot (CS1 seed 9, cycle 3, in the graph) made the start
+  infeasible. Ipopt took 190-500 iterations to say so before the second start (below) solved in
+  61-73, and the baseline missed its deadline;
 - the foot that lands in step k starts at plan k's landing (it is still to land);
 - the CoM position and velocity at the end of step k are plan k's corrected by the deviation
   measured at t_k as the controller's CoM feedback leaves it after the step's duration T_k: the
@@ -31,11 +38,11 @@ step k, t_k + duration of step k, which is its deadline. At t_k both feet are on
 A STANDING step start (the start of a run, the end of a fallback stand) plans from the measured
 standing state itself: both soles measured, the measured CoM position and velocity, L = 0.
 
-The measured start can leave the TO without a solution where the plan's own prediction has one:
-the kinematic polytopes are a conservative inner set, and a foot that landed 6-8 mm from its
-planned spot can make the two start feet's polytopes too thin for any CoM path (seen on CS1
-seed 29, where every start from the measured feet, standing ones included, was infeasible and
-every start from the planned feet solved). ``predicted=True`` gives that second start, which
+The measured start can still leave the TO without a solution where the plan's own prediction
+has one: the kinematic polytopes are a conservative inner set, and feet that stand 6-8 mm from
+their planned spots can make the two start feet's polytopes too thin for any CoM path (seen on
+CS1 seed 29, where every start from the measured feet, standing ones included, was infeasible
+and every start from the planned feet solved). ``predicted=True`` gives the second start, which
 the planner tries when the first fails and time is left: the feet where the plans put them,
 the CoM as predicted by the executing plan (EXECUTING) or measured (STANDING).
 """
@@ -54,6 +61,9 @@ from lgrhp_core.terrain import Terrain
 #: the CoM's lookahead along its start velocity, and the margin inside the polytopes (see above)
 LOOKAHEAD_S = 0.05   # the shortest pre-swing (config planner.double_support_s)
 POLYTOPE_MARGIN_M = 0.01
+#: the measured swing foot replaces the plan's one beyond this distance [m] (see above); the
+#: landing errors of a tracked step are 2-10 mm, a slip or a push moves a foot by centimetres
+SWING_FOOT_SNAP_M = 0.02
 
 
 class StartError(ValueError):
@@ -164,8 +174,11 @@ def start_from_step(step: StepStart, terrain: Terrain, executing: Plan | None, p
             raise StartError(f"cycle {cycle}: the executing plan swings foot {executing.swing_foot}, expected {stance}")
         feet[stance] = executing.foot_pos_w[2].copy()
         surfaces[stance] = int(executing.foot_surface_ids[2])
+        planned_swing = executing.foot_pos_w[1]
+        if predicted or (surfaces[swing] == int(executing.foot_surface_ids[1])
+                         and np.linalg.norm(feet[swing] - planned_swing) <= SWING_FOOT_SNAP_M):
+            feet[swing] = planned_swing.copy()
         if predicted:
-            feet[swing] = executing.foot_pos_w[1].copy()
             x0, scale = executing.state(executing.executed_end_knot), 0.0
         else:
             limits = [polytope_halfspaces(f, feet[f], terrain.surface(surfaces[f])) for f in (LEFT, RIGHT)]

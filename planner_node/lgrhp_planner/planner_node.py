@@ -8,9 +8,15 @@ the oracle's ``/lgrhp/local_objective``), solves the TO with the time left to th
 as its wall-time limit, and publishes ``/lgrhp/plan`` (stamped with its execution start = the
 deadline, and the time it became usable) and ``/lgrhp/cycle_report``. Time left:
 
-- ``sim_mode`` 'synchronized': the cycle's budget minus its compute time so far (oracle + TO,
-  wall clock), which is charged as simulated time: the plan is usable at stamp + compute time;
-- 'realtime': the deadline minus the simulated time now (``/clock``).
+- ``sim_mode`` 'synchronized': the cycle's budget minus its compute time so far, which is charged
+  as simulated time: the plan is usable at stamp + compute time. The compute time is the wall
+  time of the wait for the oracle (another node) plus the planner's own work on
+  ``synchronized_clock``: 'thread_cpu' (the default), the CPU time of the planning thread, as if
+  the planner had a core of its own; 'wall', the wall clock, which on a machine whose cores the
+  simulator and the controller share with it also charges the time they took from it (on this
+  2-core machine a baseline iteration took 13-28 ms in the graph, 8.5 ms alone);
+- 'realtime': the deadline minus the simulated time now (``/clock``): the wall clock, whatever
+  the machine's load.
 
 A plan ready after its deadline is still published and reported TIMEOUT; the controller does
 not execute it. The planner subscribes to the step starts only when it is ready (TO built,
@@ -26,7 +32,8 @@ next one, a stale step start, a bad objective) is logged; a cycle that cannot be
 reported FAILED, so the controller falls back at its deadline; the node keeps running.
 
 Parameters: ``method`` ('lgrhp' | 'baseline'), ``prediction_steps`` (baseline PH length, 1),
-``loop`` ('closed' | 'open'), ``sim_mode`` ('synchronized' | 'realtime'), ``max_cycles``
+``loop`` ('closed' | 'open'), ``sim_mode`` ('synchronized' | 'realtime'), ``synchronized_clock``
+('thread_cpu' | 'wall'), ``max_cycles``
 (open loop: 0 = the terrain's episode steps), ``eps`` (< 0: the terrain family's),
 ``oracle_timeout_s`` (open loop: give up waiting for an objective), ``exit_when_done``,
 ``wait_for_subscribers_s`` (how long to wait for the recorder on the plan/report topics and,
@@ -34,6 +41,7 @@ for LG-RHP, for the oracle, before planning).
 """
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 
@@ -50,6 +58,7 @@ from lgrhp_msgs.msg import StepStart as StepStartMsg
 from lgrhp_msgs.msg import Terrain as TerrainMsg
 from lgrhp_planner.online import StartError, start_from_step
 from lgrhp_planner.rhp import RhpLoop
+from lgrhp_planner.to.deadline import CLOCKS
 from lgrhp_planner.to.formulation import baseline, lgrhp
 from lgrhp_ros import conversions as conv
 from lgrhp_ros import topics
@@ -58,6 +67,30 @@ from lgrhp_ros.runtime import RECORDER_NODE, declare_parameters, run_node, subsc
 
 #: plans are published this long before the time-left limit runs out (DDS delivery) [s]
 DELIVERY_MARGIN_S = 0.005
+
+
+class ChargedTime:
+    """The compute time a synchronized cycle has used so far [s], from its creation: the planner
+    thread's own work on ``clock`` (:data:`lgrhp_planner.to.deadline.CLOCKS`), plus the wall
+    time of the waits inside :meth:`waiting` (for another node, whose work this thread's clock
+    does not see)."""
+
+    def __init__(self, clock) -> None:
+        self.clock = clock
+        self._t0 = clock()
+        self._waits_on_clock_s = self._waits_wall_s = 0.0
+
+    def __call__(self) -> float:
+        return self.clock() - self._t0 - self._waits_on_clock_s + self._waits_wall_s
+
+    @contextlib.contextmanager
+    def waiting(self):
+        c0, w0 = self.clock(), time.perf_counter()
+        try:
+            yield
+        finally:
+            self._waits_on_clock_s += self.clock() - c0
+            self._waits_wall_s += time.perf_counter() - w0
 
 
 class Planner(Node):
@@ -73,15 +106,20 @@ class Planner(Node):
         self.online, self.max_cycles, eps = bool(p["online"]), int(p["max_cycles"]), float(p["eps"])
         self.oracle_timeout_s, self.exit_when_done = float(p["oracle_timeout_s"]), bool(p["exit_when_done"])
         self.wait_for_subscribers_s = float(p["wait_for_subscribers_s"])
+        clock_name = str(p["synchronized_clock"])
         for name, value, allowed in (("method", self.method, PLANNER_METHODS), ("loop", self.loop_mode, ("closed", "open")),
-                                     ("sim_mode", self.sim_mode, ("synchronized", "realtime"))):
+                                     ("sim_mode", self.sim_mode, ("synchronized", "realtime")),
+                                     ("synchronized_clock", clock_name, tuple(CLOCKS))):
             if value not in allowed:
                 self.get_logger().error(f"unknown {name} {value!r} (expected one of {', '.join(allowed)})")
                 raise SystemExit(2)
         form = lgrhp() if self.method == LGRHP else baseline(ph)
         self.get_logger().info(f"building the {form.name} TO")
+        # the TO's time: the planning thread's clock of the synchronized charge, or the wall clock
+        self.clock = CLOCKS[clock_name] if self.sim_mode == "synchronized" and self.loop_mode == "closed" else CLOCKS["wall"]
+        self._charged = None  # the ChargedTime of the cycle being planned (synchronized)
         self.loop = RhpLoop(form, objective_provider=self._wait_for_objective if self.method == LGRHP else None,
-                            online=self.online, eps=eps if eps >= 0 else None)
+                            online=self.online, eps=eps if eps >= 0 else None, clock=self.clock)
         depth = topics.CYCLE_DEPTH
         self.create_subscription(TerrainMsg, topics.TERRAIN, self._on_terrain, topics.latched_qos())
         self.create_subscription(LocalObjectiveMsg, topics.LOCAL_OBJECTIVE, self._on_objective, depth)
@@ -121,6 +159,10 @@ class Planner(Node):
     def _wait_for_objective(self, start):
         """Announce the cycle and spin until the oracle answers it, or the time left (closed
         loop) or ``oracle_timeout_s`` (open loop) runs out."""
+        with self._charged.waiting() if self._charged is not None else contextlib.nullcontext():
+            return self._wait_for_objective_wall(start)
+
+    def _wait_for_objective_wall(self, start):
         t0 = time.perf_counter()
         self.objectives.pop(start.cycle, None)
         self.pub_start.publish(self._cycle_start_msg(start))
@@ -227,7 +269,7 @@ class Planner(Node):
 
     def _closed_loop_cycle(self, msg) -> None:
         """Plan the cycle a step start asks for, within its deadline."""
-        t_wall0 = time.perf_counter()
+        charged = ChargedTime(self.clock)
         cycle, deadline_s, stamp_s = int(msg.plan_cycle), conv.stamp_to_s(msg.deadline), conv.stamp_to_s(msg.header.stamp)
         if self.terrain is None:
             return
@@ -259,7 +301,8 @@ class Planner(Node):
         budget = start.time_budget_s
         if self.sim_mode == "synchronized":
             # compute time is charged as simulated time: the time left is the budget minus it
-            self._time_left = lambda: budget - (time.perf_counter() - t_wall0) - DELIVERY_MARGIN_S
+            self._charged = charged
+            self._time_left = lambda: budget - charged() - DELIVERY_MARGIN_S
         else:
             self._time_left = lambda: deadline_s - self._sim_now_s() - DELIVERY_MARGIN_S
         try:
@@ -276,8 +319,8 @@ class Planner(Node):
                 report.total_time_s = report.oracle_time_s + report.solve_time_s
                 report.message = f"{first}; then from the predicted start" + (f": {report.message}" if report.message else "")
         finally:
-            self._time_left = None
-        compute_s = time.perf_counter() - t_wall0
+            self._time_left = self._charged = None
+        compute_s = charged()
         report.ready_time_s = stamp_s + compute_s if self.sim_mode == "synchronized" else self._sim_now_s()
         if report.ready_time_s > deadline_s and report.status != FAILED:
             report.status = TIMEOUT

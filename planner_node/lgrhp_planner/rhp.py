@@ -56,12 +56,16 @@ class RhpLoop:
 
     ``formulation``: the TO (compiled once, reusable across terrains via ``compiled``);
     ``objective_provider``: required for LG-RHP; ``online``: enforce deadlines;
-    ``eps``: LG-RHP's duration box (default from the terrain family).
+    ``eps``: LG-RHP's duration box (default from the terrain family); ``clock``: what the TO's
+    time is read on, its limit and its solve time (:data:`lgrhp_planner.to.deadline.CLOCKS`; the
+    wall clock unless told).
     """
 
     def __init__(self, formulation: Formulation, objective_provider: ObjectiveProvider | None = None,
-                 online: bool = True, eps: float | None = None, compiled: CompiledTO | None = None) -> None:
+                 online: bool = True, eps: float | None = None, compiled: CompiledTO | None = None,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
         self.form = formulation
+        self.clock = clock
         self.to = compiled if compiled is not None else formulation.build()
         self.provider = objective_provider
         self.online = online
@@ -98,11 +102,11 @@ class RhpLoop:
         oracle_time, objective, message = 0.0, None, ""
         result = None
         late = False
-        t_start = time.perf_counter()
+        t_start = self.clock()
         try:
             if self.provider is not None and self.form.terminal == "local_objective":
                 objective, oracle_time = self.provider(start)
-                t_start = time.perf_counter()
+                t_start = self.clock()
                 if objective is None:
                     raise ValueError("no local objective for this cycle")
                 objective.validate(terrain.surface(start.next_surface_ids[0]), phase_duration_bounds())
@@ -112,11 +116,11 @@ class RhpLoop:
                 late = True
                 raise ValueError(f"no time left for the TO ({limit:.3f} s to the deadline)")
             result = self.to.solve(problem, eps=self._eps_for(terrain), warm_start=warm, wall_limit_s=limit,
-                                   max_iterations=max_iterations)
+                                   max_iterations=max_iterations, clock=self.clock)
             message = result.message
         except (ValueError, IndexError) as exc:
             message = str(exc)
-        solve_time = result.solve_time_s if result is not None else time.perf_counter() - t_start
+        solve_time = result.solve_time_s if result is not None else self.clock() - t_start
         total = oracle_time + solve_time
         if time_left is not None:
             late = late or (result is not None and result.stopped_at_deadline) or time_left() < 0

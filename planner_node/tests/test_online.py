@@ -9,7 +9,14 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.cycle import EXECUTING, FAILED, ONLINE, STANDING, TIMEOUT, StepStart
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain_gen import generate_terrain
-from lgrhp_planner.online import StartError, polytope_halfspaces, predicted_state, start_from_step, tracking_error_decay
+from lgrhp_planner.online import (
+    SWING_FOOT_SNAP_M,
+    StartError,
+    polytope_halfspaces,
+    predicted_state,
+    start_from_step,
+    tracking_error_decay,
+)
 from lgrhp_planner.rhp import RhpLoop
 from lgrhp_planner.to.formulation import baseline
 
@@ -62,12 +69,29 @@ def test_the_measured_deviation_moves_the_next_start(first_plan):
     assert 0.0 <= nxt.deviation_scale <= 1.0
     np.testing.assert_allclose(nxt.x0[0:6], end[0:6] + nxt.deviation_scale * carried, atol=1e-12)
     np.testing.assert_allclose(nxt.x0[6:9], end[6:9], atol=1e-12)
-    # the foot that swings next starts where it is (on its surface), the landing foot at the plan's landing
-    np.testing.assert_allclose(nxt.foot_pos_w[swing], start.foot_pos_w[swing] + [0.01, 0.005, 0.0], atol=1e-9)
+    # the foot that swings next starts where the plan has it while it stands within
+    # SWING_FOOT_SNAP_M of there (11 mm here), the landing foot at the plan's landing
+    np.testing.assert_allclose(nxt.foot_pos_w[swing], plan.foot_pos_w[1], atol=1e-12)
     np.testing.assert_allclose(nxt.foot_pos_w[stance], plan.foot_pos_w[2])
     assert nxt.foot_surface_ids[stance] == plan.foot_surface_ids[2] and nxt.swing_foot == swing
     assert nxt.next_surface_ids == [sid for _, sid in TERRAIN.sequence[3:]]
     assert (nxt.cycle, nxt.stamp_s, nxt.deadline_s, nxt.time_budget_s) == (1, 1.3, 3.0, pytest.approx(1.7))
+
+
+def test_a_swing_foot_that_slipped_starts_where_it_is(first_plan):
+    start, plan = first_plan
+    stance = plan.swing_foot
+    swing = RIGHT if stance == LEFT else LEFT
+    assert SWING_FOOT_SNAP_M == pytest.approx(0.02)
+    for offset, measured_kept in (([0.019, 0.0, 0.0], False), ([0.03, -0.01, 0.0], True)):
+        soles = {swing: _sole(plan.foot_pos_w[1] + offset), stance: _sole(start.foot_pos_w[stance])}
+        nxt = start_from_step(_step(EXECUTING, 1, plan.state(0), soles, dict(start.foot_surface_ids)), TERRAIN, plan)
+        expected = plan.foot_pos_w[1] + offset if measured_kept else plan.foot_pos_w[1]
+        np.testing.assert_allclose(nxt.foot_pos_w[swing], expected, atol=1e-9)
+        # the second start puts it where the plan has it in any case
+        again = start_from_step(_step(EXECUTING, 1, plan.state(0), soles, dict(start.foot_surface_ids)), TERRAIN, plan,
+                                predicted=True)
+        np.testing.assert_allclose(again.foot_pos_w[swing], plan.foot_pos_w[1], atol=1e-12)
 
 
 def test_a_deviation_beyond_the_kinematic_polytopes_is_scaled_down(first_plan):
@@ -170,3 +194,38 @@ def test_the_tracking_error_decay_is_the_pd_s_solution(kp):
             numeric = solve_ivp(pd, (0.0, t), e0, rtol=1e-10, atol=1e-12).y[:, -1]
             np.testing.assert_allclose(tracking_error_decay(t, kp) @ e0, numeric, atol=1e-8)
     np.testing.assert_allclose(tracking_error_decay(0.0, kp), np.eye(2))
+
+
+def test_the_synchronized_charge_counts_the_planner_threads_own_work_and_the_oracle_wait():
+    """On 'thread_cpu' a cycle is charged its thread's CPU time plus the wall time of its waits
+    for the oracle: time the thread did not run (another process had the core) is not charged."""
+    import time
+
+    from lgrhp_planner.planner_node import ChargedTime
+    from lgrhp_planner.to.deadline import CLOCKS
+
+    charged = ChargedTime(CLOCKS["thread_cpu"])
+    time.sleep(0.2)  # not running: not charged
+    assert charged() < 0.05
+    with charged.waiting():  # waiting for another node: its wall time is charged
+        time.sleep(0.2)
+    assert 0.2 <= charged() < 0.3
+    end = time.thread_time() + 0.1
+    while time.thread_time() < end:  # the thread's own work
+        pass
+    assert 0.3 <= charged() < 0.45
+    wall = ChargedTime(CLOCKS["wall"])
+    time.sleep(0.1)
+    assert wall() >= 0.1  # the wall clock charges the sleep
+
+
+def test_the_to_stops_at_a_deadline_on_the_threads_cpu_clock(first_plan):
+    import time
+
+    start, _ = first_plan
+    loop = RhpLoop(baseline(1), online=True, clock=time.thread_time)
+    report, result = loop.run_cycle(TERRAIN, start, None, time_left=lambda: 0.01)
+    assert report.status == TIMEOUT and result.stopped_at_deadline and not result.converged
+    assert 0.0 < result.solve_time_s < 0.2
+    report, result = loop.run_cycle(TERRAIN, start, None, time_left=lambda: 30.0)  # time enough: solved
+    assert report.status == ONLINE and result.converged and result.solve_time_s < 30.0

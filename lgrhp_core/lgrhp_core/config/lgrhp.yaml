@@ -209,6 +209,8 @@ nodes:
     prediction_steps: 1                # the baseline's PH length
     loop: closed                       # closed: plan each step start; open: chain plans (no robot)
     sim_mode: synchronized             # synchronized: compute time is charged as simulated time; realtime
+    synchronized_clock: thread_cpu     # synchronized: the planner's own work charged as the CPU time of its
+                                       # thread (a core of its own), or wall (the wall clock, load included)
     online: true                       # enforce each cycle's budget
     max_cycles: 0                      # open loop: 0 = the terrain's episode steps
     eps: -1.0                          # LG-RHP's objective tolerance; < 0: planner.lgrhp_eps of the family

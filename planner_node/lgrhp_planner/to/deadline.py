@@ -1,8 +1,13 @@
-"""A wall-clock deadline (and an iteration limit) inside the solver: Ipopt asks CasADi's
+"""A deadline (and an iteration limit) inside the solver: Ipopt asks CasADi's
 ``iteration_callback`` after every iteration, and a non-zero answer stops it
 (``User_Requested_Stop``). Ipopt's own ``max_wall_time`` and ``max_iter`` are fixed when the solver
 is built, while a cycle's deadline changes every cycle and a next-step check
-(:mod:`lgrhp_planner.lookahead`) wants fewer iterations than a cycle's own solve."""
+(:mod:`lgrhp_planner.lookahead`) wants fewer iterations than a cycle's own solve.
+
+The deadline is read on one of :data:`CLOCKS`: the wall clock (offline, and the graph in
+realtime mode), or the CPU time of the thread that solves (the synchronized graph: the planner
+is charged its own compute, as on a core of its own, not the time the simulator and the
+controller of the same machine took from it)."""
 from __future__ import annotations
 
 import time
@@ -11,9 +16,12 @@ import casadi as ca
 
 STOPPED_STATUS = "User_Requested_Stop"
 
+#: the clocks a solve's time limit and compute time can be read on [s]
+CLOCKS = {"wall": time.perf_counter, "thread_cpu": time.thread_time}
+
 
 class DeadlineCallback(ca.Callback):
-    """Stops the solve once ``time.perf_counter()`` passes :attr:`deadline` (inf: never), or after
+    """Stops the solve once :attr:`clock` (one of :data:`CLOCKS`) passes :attr:`deadline` (inf: never), or after
     :attr:`iteration_limit` iterations (:attr:`calls` counts this solve's; the callback is called
     at iteration 0 too).
 
@@ -25,6 +33,7 @@ class DeadlineCallback(ca.Callback):
         ca.Callback.__init__(self)
         self.nx, self.ng = nx, ng
         self.deadline = float("inf")
+        self.clock = time.perf_counter
         self.iteration_limit = float("inf")
         self.calls = 0
         self.construct("deadline", {})
@@ -48,4 +57,4 @@ class DeadlineCallback(ca.Callback):
 
     def eval(self, arg):
         self.calls += 1
-        return [1 if time.perf_counter() > self.deadline or self.calls > self.iteration_limit else 0]
+        return [1 if self.clock() > self.deadline or self.calls > self.iteration_limit else 0]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -231,11 +232,12 @@ class CompiledTO:
 
     def solve(self, problem: CycleProblem, eps: float | None = None, warm_start: SolveResult | None = None,
               surface_ids: dict | None = None, wall_limit_s: float | None = None,
-              max_iterations: int | None = None) -> SolveResult:
-        """Solve one cycle. ``wall_limit_s``: stop after this much wall time (the time left to the
-        cycle's deadline); a solve stopped there is not converged and has ``stopped_at_deadline``.
-        ``max_iterations``: stop after this many iterations, if fewer than the solver's own limit
-        (not converged, not ``stopped_at_deadline``)."""
+              max_iterations: int | None = None, clock: Callable[[], float] = time.perf_counter) -> SolveResult:
+        """Solve one cycle. ``wall_limit_s``: stop after this much time on ``clock`` (the time left
+        to the cycle's deadline; the wall clock unless told, see :mod:`.deadline`), on which
+        ``solve_time_s`` is read too; a solve stopped there is not converged and has
+        ``stopped_at_deadline``. ``max_iterations``: stop after this many iterations, if fewer than
+        the solver's own limit (not converged, not ``stopped_at_deadline``)."""
         problem.validate()
         bounds = self.duration_bounds(problem, eps)
         params = self.parameters(problem)
@@ -246,7 +248,8 @@ class CompiledTO:
         solver, duals = self.solver, {}
         if warm and self.warm_solver is not None:
             solver, duals = self.warm_solver, {"lam_x0": warm_start.raw["lam_x"], "lam_g0": warm_start.raw["lam_g"]}
-        t0 = time.perf_counter()
+        t0 = clock()
+        self.deadline.clock = clock
         self.deadline.deadline = t0 + wall_limit_s if wall_limit_s is not None else float("inf")
         iteration_limit = max_iterations if max_iterations is not None else float("inf")
         self.deadline.iteration_limit, self.deadline.calls = iteration_limit, 0
@@ -254,8 +257,9 @@ class CompiledTO:
             sol = self._call(solver, x_init, params, lbx, ubx, duals)
         finally:
             self.deadline.deadline = self.deadline.iteration_limit = float("inf")
+            self.deadline.clock = time.perf_counter
         at_iteration_limit = self.deadline.calls > iteration_limit
-        elapsed = time.perf_counter() - t0
+        elapsed = clock() - t0
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         if self.form.solver == "fatrop":  # fatrop's status is a number, 0 when it converged
