@@ -162,3 +162,33 @@ def test_the_shared_memory_of_a_killed_node_is_removed(processes, ros_env):
     clean_shared_memory()  # (another graph's clean, beside this test, may remove them first)
     survivors = sorted(f for f in segments if os.path.exists(f))
     assert not survivors, f"segments of the killed node survived the clean: {survivors}"
+
+
+def _launch_from_python(processes, ros_env, tmp_path) -> tuple[subprocess.Popen, str]:
+    """``lgrhp_ros.launch.launch`` (what ./lgrhp run and the benchmarks call) in a process of its own,
+    with one node that sleeps (as a background job of the launcher's shell it ignores SIGINT: the
+    1 s grace period gets to SIGTERM quickly)."""
+    marker = f"LGRHP_TEST_MARKER_{os.getpid()}_{time.monotonic_ns()}"
+    ros_env = dict(ros_env, LGRHP_STOP_GRACE_S="1")
+    code = ("from pathlib import Path; from lgrhp_ros.launch import launch; "
+            f"print('exit', launch({{'sleeper': 'sleep 600'}}, Path({str(tmp_path / 'run')!r})).returncode, flush=True)")
+    proc = processes.start("launch", [sys.executable, "-P", "-c", code], env=dict(ros_env, LGRHP_TEST_MARKER=marker))
+    wait_for(lambda: "started sleeper" in proc.log_path.read_text(), 30, what="the launcher to start its node")
+    return proc, marker
+
+
+def test_a_sigterm_of_the_process_that_launched_the_graph_stops_the_graph(processes, ros_env, tmp_path):
+    """`timeout 60 ./lgrhp run`: the signal reaches ./lgrhp alone, which passes it on."""
+    proc, marker = _launch_from_python(processes, ros_env, tmp_path)
+    proc.send_signal(signal.SIGTERM)  # this process only, not its group
+    assert proc.wait(timeout=30) == 0
+    assert "exit 143" in proc.log_path.read_text()  # the launcher stopped on SIGTERM
+    _assert_no_process_left(marker)
+
+
+def test_a_killed_process_that_launched_the_graph_leaves_no_graph_running(processes, ros_env, tmp_path):
+    proc, marker = _launch_from_python(processes, ros_env, tmp_path)
+    proc.send_signal(signal.SIGKILL)  # no handler runs: the kernel tells the launcher (PR_SET_PDEATHSIG)
+    proc.wait(timeout=10)
+    _assert_no_process_left(marker)
+    assert "received SIGTERM, stopping the graph" in proc.log_path.read_text()

@@ -28,6 +28,7 @@ an otherwise idle machine: the real-time factor and the compute times are timing
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import os
@@ -117,11 +118,20 @@ RUN_WALL_LIMIT_S = 900
 def _run_with_limit(cmd: list[str], limit_s: float) -> subprocess.CompletedProcess:
     """Run ``cmd`` (its own process group); after ``limit_s`` of wall time (a run that hangs, as
     a controller once did after a fall) the group gets SIGTERM (the launcher stops its nodes) and
-    the result says so, with exit code 124."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    the result says so, with exit code 124. The run is stopped with this process: on Ctrl-C or
+    SIGTERM here (its group gets SIGTERM), and when this process dies (PR_SET_PDEATHSIG)."""
+    from lgrhp_ros.launch import sigterm_when_the_parent_dies
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=sigterm_when_the_parent_dies)
     try:
         out, err = proc.communicate(timeout=limit_s)
-    except subprocess.TimeoutExpired:
+    except BaseException as exc:  # noqa: BLE001 - the run is stopped whatever ended the wait
+        if not isinstance(exc, subprocess.TimeoutExpired):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=60)
+            raise
         os.killpg(proc.pid, signal.SIGTERM)
         try:
             out, err = proc.communicate(timeout=60)
