@@ -194,12 +194,16 @@ def unlisted_shards(out_dir: Path, families: dict[str, int]) -> list[dict]:
 
 def ground_truth_settings() -> dict:
     """The configuration values the ground truth's plans depend on beyond the code (the contact
-    margins, friction, CoM polytopes, patch-edge margin): a data set is made under one set of them."""
+    margins, friction, CoM polytopes, patch-edge margin, CoM height cost): a data set is made under
+    one set of them."""
     from lgrhp_core.config import load_config
+    from lgrhp_planner.to.formulation import com_height_settings
 
     cfg = load_config()
     contact, planner = cfg["contact"], cfg["planner"]
-    return {"contact.friction_coefficient": float(contact["friction_coefficient"]),
+    height = com_height_settings(planner)
+    return {"planner.com_height": height if height["weight"] > 0.0 else "off",
+            "contact.friction_coefficient": float(contact["friction_coefficient"]),
             "contact.cop_margin_m": float(contact.get("cop_margin_m", 0.0)),
             "contact.friction_use_max": float(contact.get("friction_use_max", 1.0)),
             "planner.com_polytope": str(planner.get("com_polytope", "inner")),
@@ -210,7 +214,8 @@ def ground_truth_settings() -> dict:
 #: what a data set made before its manifest recorded the settings was made with
 SETTINGS_BEFORE_RECORDED = {"contact.friction_coefficient": 0.3, "contact.cop_margin_m": 0.0,
                             "contact.friction_use_max": 1.0, "planner.com_polytope": "inner",
-                            "planner.com_polytope_slack_m": 0.0, "planner.foot_edge_margin_m": 0.0}
+                            "planner.com_polytope_slack_m": 0.0, "planner.foot_edge_margin_m": 0.0,
+                            "planner.com_height": "off"}
 
 
 class DataSetSettingsError(RuntimeError):
@@ -226,7 +231,8 @@ def check_settings(out_dir: Path, settings: dict) -> None:
     manifest = json.loads(manifest_path.read_text())
     if not manifest.get("terrains"):
         return
-    old = manifest.get("ground_truth_settings", SETTINGS_BEFORE_RECORDED)
+    # a setting the manifest does not record did not exist yet: the value before it existed
+    old = {**SETTINGS_BEFORE_RECORDED, **manifest.get("ground_truth_settings", {})}
     differ = [f"{key}: {old.get(key)!r} there, {value!r} now" for key, value in settings.items() if old.get(key) != value]
     if differ:
         raise DataSetSettingsError(f"the data set {out_dir} was made under other settings ({'; '.join(differ)}): "

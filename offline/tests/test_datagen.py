@@ -39,6 +39,12 @@ def test_tiny_datagen_run_and_resume(tmp_path, monkeypatch, capsys):
     assert is_test_seed(4) and not is_test_seed(3)
     # the manifest says what the ground truth was made under; other settings do not extend it
     assert manifest["ground_truth_settings"] == ground_truth_settings()
+    assert manifest["ground_truth_settings"]["planner.com_height"] == "off"
+    # a manifest from before the CoM height cost was recorded: made without it, so it resumes
+    del manifest["ground_truth_settings"]["planner.com_height"]
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["--cs1", "2", "--cs2", "0", "--max-cycles", "2", "--workers", "1", "--out", str(tmp_path)]) == 0
+    assert shards[0].stat().st_mtime_ns == mtime
     monkeypatch.setenv("LGRHP_CONFIG_PATCH", json.dumps({"contact": {"cop_margin_m": 0.02}}))
     load_config.cache_clear()
     try:

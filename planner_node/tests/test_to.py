@@ -97,6 +97,26 @@ def test_the_com_height_cost_lifts_the_plans_crouch(baseline1_to, monkeypatch):
     assert np.abs(lifted - nominal_m).mean() < 0.5 * np.abs(free - nominal_m).mean(), (free.min(), lifted.min())
 
 
+def test_a_com_height_floor_lifts_a_crouch_and_leaves_a_plan_above_it(baseline1_to, monkeypatch):
+    """below_only: a floor. At 0.5 m, under every knot of the free plan, it changes nothing; at
+    0.8 m the knots below it are lifted and none is pushed above the free plan's highest."""
+    from lgrhp_planner.to.formulation import baseline
+
+    terrain = generate_terrain("flat", 0)
+    heights = {}
+    for floor_m in (None, 0.5, 0.8):
+        compiled = baseline1_to if floor_m is None else under_config_patch(
+            monkeypatch, {"planner": {"com_height": {"nominal_m": floor_m, "weight": 3000.0, "below_only": True}}},
+            lambda: baseline(1).build())
+        _, result = RhpLoop(compiled.form, online=False, compiled=compiled).run_cycle(terrain, initial_start(terrain), None)
+        assert result.converged and violations(check_plan(result.plan, terrain)) == {}
+        heights[floor_m] = result.plan.com_pos_w[:, 2] - result.plan.foot_pos_w[0][2]
+    free = heights[None]
+    assert free.min() > 0.5 and free.min() < 0.8  # the free plan crouches below 0.8 m
+    np.testing.assert_allclose(heights[0.5], free, atol=2e-3)
+    assert heights[0.8].min() > free.min() + 0.02 and heights[0.8].max() < free.max() + 0.02
+
+
 @pytest.mark.parametrize("given, named", [({"reference": "highest"}, "reference"), ({"weight": -1.0}, "weight"),
                                           ({"nominal_m": 0.0}, "nominal_m"), ({"gain": 1.0}, "unknown keys")])
 def test_a_bad_com_height_setting_is_refused_naming_its_key(given, named):

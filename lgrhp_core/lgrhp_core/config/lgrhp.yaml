@@ -50,11 +50,12 @@ planner:
   com_polytope: inner
   com_polytope_slack_m: 0.0            # > 0 loosens the CoM kinematic polytopes (the analysis of what binds)
   # a running cost weight x sum tau (c_z - z_feet - nominal_m)^2 [m]: the CoM near nominal_m above the
-  # footholds in contact (reference: their mean, or the lowest; single_support_only: swing phases only).
+  # footholds in contact (reference: their mean, or the lowest; single_support_only: swing phases only;
+  # below_only: only a CoM below nominal_m costs, a floor).
   # Off (weight 0): every data set, oracle and table was made without it. The plans crouch to
   # 0.51-0.75 m (0.88 m standing); with weight 3000 the held-out CS2 falls moved, their number did not,
   # and the baseline fell more (benchmarks/physics/README.md)
-  com_height: {nominal_m: 0.8, weight: 0.0, single_support_only: false, reference: mean}
+  com_height: {nominal_m: 0.8, weight: 0.0, single_support_only: false, reference: mean, below_only: false}
   # swing foot (sole centre) relative to a LEFT stance foot, in the stance surface frame [m];
   # mirrored in y for a right stance foot
   step_reach_m: {x: [-0.5, 0.7], y: [-0.45, -0.13], z: [-0.3, 0.3]}

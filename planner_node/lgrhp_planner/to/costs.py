@@ -16,9 +16,11 @@ def running_cost(b: NlpBuilder, sch: Schedule, x, T, accelerations: list) -> Non
 
 
 def com_height_cost(b: NlpBuilder, sch: Schedule, x, T, foot_pos: dict, nominal_m: float, weight: float,
-                    single_support_only: bool = False, reference: str = "mean") -> None:
+                    single_support_only: bool = False, reference: str = "mean", below_only: bool = False) -> None:
     """weight sum_k tau_k (c_z,k - z_feet,k - nominal_m)^2: the CoM kept near a nominal height above
     the mean height of the footholds in contact at knot k (world z; each interval's right knot).
+    ``below_only``: only a CoM below the nominal height costs (min(0, .)^2, a floor rather than a
+    target: a step down may still lower the CoM toward the lower foot's reach).
 
     Without it the plans' CoM sits wherever the kinematic polytopes allow, down to 0.51 m above a
     sole (0.88 m standing), and the robot meets such a crouch with 110-137 deg of knee flexion, a
@@ -38,7 +40,10 @@ def com_height_cost(b: NlpBuilder, sch: Schedule, x, T, foot_pos: dict, nominal_
         else:
             z_feet = sum(foot_pos[j][2] for j in feet) / len(feet)
         tau = T[q] / sch.knots_per_phase
-        b.add_cost("com_height", weight * tau * (x[2, k + 1] - z_feet - nominal_m) ** 2)
+        excess = x[2, k + 1] - z_feet - nominal_m
+        if below_only:
+            excess = ca.fmin(excess, 0.0)
+        b.add_cost("com_height", weight * tau * excess ** 2)
 
 
 def goal_terminal_cost(b: NlpBuilder, x, goal_state, weight: float) -> None:

@@ -67,14 +67,14 @@ _BUILT: dict = {}
 
 
 def com_height_settings(planner_cfg: dict) -> dict:
-    """``planner.com_height``, checked: nominal_m > 0 [m], weight >= 0, single_support_only, and
-    reference 'mean' or 'lowest' (of the footholds in contact). Raises ConfigError naming the key."""
+    """``planner.com_height``, checked: nominal_m > 0 [m], weight >= 0, single_support_only,
+    reference 'mean' or 'lowest' (of the footholds in contact), and below_only. Raises ConfigError naming the key."""
     from lgrhp_core.config import ConfigError
 
     given = dict(planner_cfg.get("com_height") or {})
     out = {"nominal_m": float(given.pop("nominal_m", 0.8)), "weight": float(given.pop("weight", 0.0)),
            "single_support_only": bool(given.pop("single_support_only", False)),
-           "reference": str(given.pop("reference", "mean"))}
+           "reference": str(given.pop("reference", "mean")), "below_only": bool(given.pop("below_only", False))}
     if given:
         raise ConfigError(f"planner.com_height: unknown keys {sorted(given)}")
     if not (out["nominal_m"] > 0.0 and np.isfinite(out["nominal_m"])):
@@ -178,7 +178,7 @@ class CompiledTO:
         costs.running_cost(b, sch, x, T, acc)
         height = com_height_settings(pc)
         costs.com_height_cost(b, sch, x, T, foot_pos, height["nominal_m"], height["weight"],
-                              height["single_support_only"], height["reference"])
+                              height["single_support_only"], height["reference"], height["below_only"])
         if self.form.terminal == "goal":
             goal = b.parameter("goal", (9,))
             costs.goal_terminal_cost(b, x, goal, float(pc["goal_weight"]))
