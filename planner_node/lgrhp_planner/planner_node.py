@@ -14,7 +14,8 @@ deadline, and the time it became usable) and ``/lgrhp/cycle_report``. Time left:
   ``synchronized_clock``: 'thread_cpu' (the default), the CPU time of the planning thread, as if
   the planner had a core of its own; 'wall', the wall clock, which on a machine whose cores the
   simulator and the controller share with it also charges the time they took from it (on this
-  2-core machine a baseline iteration took 13-28 ms in the graph, 8.5 ms alone);
+  2-core machine CS1_00009's 1-step-PH iterations took 13-21 ms of wall time in the graph, and
+  9-17 ms of the planning thread's CPU time);
 - 'realtime': the deadline minus the simulated time now (``/clock``): the wall clock, whatever
   the machine's load.
 
