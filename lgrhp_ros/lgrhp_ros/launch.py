@@ -100,8 +100,9 @@ def _wait_uninterrupted(proc: subprocess.Popen) -> int:
 
 
 def sigterm_when_the_parent_dies() -> None:
-    """In the launcher's process, before it starts: the kernel sends it SIGTERM when the process
-    that started it dies, however (PR_SET_PDEATHSIG; even by SIGKILL), so no graph outlives it."""
+    """The kernel sends the calling process SIGTERM when its parent dies, however (PR_SET_PDEATHSIG;
+    even by SIGKILL): run in the launcher's process before it starts (a Popen ``preexec_fn``), and by
+    each node at start-up, so no graph outlives whoever started it."""
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1: PR_SET_PDEATHSIG
 

@@ -7,7 +7,6 @@ SIGTERM, or the node raising SystemExit with its exit status). Node defaults com
 """
 from __future__ import annotations
 
-import ctypes
 import faulthandler
 import gc
 import os
@@ -74,11 +73,12 @@ def die_with_the_launcher() -> None:
     """Started by ros_ws/launch_graph.sh (``LGRHP_LAUNCHER_PID``): ask the kernel for SIGTERM when
     the launcher dies (PR_SET_PDEATHSIG), and stop at once if it is already gone, so that no node
     outlives its supervisor, however that ends."""
+    from lgrhp_ros.launch import sigterm_when_the_parent_dies
+
     launcher = os.environ.get("LGRHP_LAUNCHER_PID")
     if not launcher or not sys.platform.startswith("linux"):
         return
-    pr_set_pdeathsig = 1
-    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+    sigterm_when_the_parent_dies()
     if os.getppid() != int(launcher):
         os.kill(os.getpid(), signal.SIGTERM)
 
