@@ -46,7 +46,9 @@ class PhysicsResult:
     """``fell_at_s``: when the robot fell (the controller's criterion: its CoM that far from the
     reference, ``controller.fall_com_error_m``), None if
     it did not; ``steps``: steps started; ``reports``: the cycles' reports (a planner's loop);
-    ``failed``: why the schedule gave the episode up ('' if not); ``lines``: the diagnostics."""
+    ``failed``: why the schedule gave the episode up ('' if not); ``lines``: the diagnostics;
+    ``limb_contacts``: {(robot body, terrain geom): when it first touched} for the links other
+    than the feet (:meth:`lgrhp_sim.simulator.TalosSim.limb_terrain_contacts`)."""
 
     fell_at_s: float | None
     steps: int
@@ -55,6 +57,7 @@ class PhysicsResult:
     reports: list = field(default_factory=list)
     lines: list = field(default_factory=list)
     plans: dict = field(default_factory=dict)
+    limb_contacts: dict = field(default_factory=dict)
 
 
 def _foot_line(name: str, normal_n: float, cop: np.ndarray, friction_ratio: float, mu: float) -> str:
@@ -193,6 +196,12 @@ class PhysicsLoop:
             pending.append((last_tau, position, velocity))
             if tick == 0 or len(pending) > self.latency:  # the first state's command also fills the latency
                 sim.set_command(*(pending[0] if tick == 0 else pending.pop(0)), wbc.joint_kp, wbc.joint_kd)
+            for contact in sim.limb_terrain_contacts():
+                if contact not in result.limb_contacts:
+                    result.limb_contacts[contact] = t
+                    if t >= from_s:
+                        result.lines.append(f"t {t:.3f}: {contact[0]} touches {contact[1]}")
+                        log(result.lines[-1])
             if out is not None and t >= from_s and tick % every == 0:
                 result.lines.append(diagnostics(t, ref, out, wbc, sim, soles, self.mu, self.sole_height_m,
                                                  self.sole_half_m))
@@ -348,6 +357,7 @@ def episode_task(task: tuple) -> dict:
             "window_end": min(first + length, cycles or first + length),
             "fell": run.fell_at_s is not None, "fell_at_s": run.fell_at_s,
             "failed": run.failed, "cycles": len(run.reports),
+            "limb_contacts": [[t, body, geom] for (body, geom), t in sorted(run.limb_contacts.items(), key=lambda kv: kv[1])],
             "failed_cycles": sum(r.status_name == "FAILED" for r in run.reports), "wall_s": time.perf_counter() - t0}
 
 
@@ -359,8 +369,8 @@ def table(rows: list[dict]) -> str:
     """Markdown: per family and method, windows walked and falls over all runs (a window with N
     trials counts N times) and the windows every trial walked; then per window its trials."""
     lines = ["| family | method | windows | trials | runs | window walked | whole episode walked | fell | "
-             "windows walked in every trial | failed cycles |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "windows walked in every trial | failed cycles | a limb touched the terrain (fell) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["family"], _method_name(r)), {}).setdefault(r["seed"], []).append(r)
@@ -370,10 +380,11 @@ def table(rows: list[dict]) -> str:
         lines.append(f"| {family} | {method} | {len(windows)} | {'/'.join(map(str, n_trials))} | {len(rs)} | "
                      f"{sum(map(_window_walked, rs))} | {sum(r['steps_walked'] >= r['episode_steps'] for r in rs)} | "
                      f"{sum(r['fell'] for r in rs)} | {sum(all(map(_window_walked, t)) for t in windows.values())} | "
-                     f"{sum(r['failed_cycles'] for r in rs)} |")
+                     f"{sum(r['failed_cycles'] for r in rs)} | {sum(_limb_touched(r) for r in rs)} "
+                     f"({sum(_limb_touched(r) and r['fell'] for r in rs)}) |")
     lines += ["", "| terrain | method | trials walking the window (to step) | steps walked per trial | "
-              "fell at [s] | failed cycles | wall [s] |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+              "fell at [s] | failed cycles | first limb on the terrain [s] | wall [s] |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for (family, method), windows in sorted(groups.items()):
         for seed in sorted(windows):
             trials = sorted(windows[seed], key=lambda r: r.get("trial", 0))
@@ -382,8 +393,24 @@ def table(rows: list[dict]) -> str:
             lines.append(f"| {first['terrain']} | {method} | {sum(map(_window_walked, trials))}/{len(trials)} "
                          f"({first['window_end']}) | {', '.join(str(r['steps_walked']) for r in trials)} of "
                          f"{first['episode_steps']} | {fell} | {sum(r['failed_cycles'] for r in trials)} | "
-                         f"{sum(r['wall_s'] for r in trials):.0f} |")
+                         f"{', '.join(_first_limb(r) for r in trials)} | {sum(r['wall_s'] for r in trials):.0f} |")
     return "\n".join(lines)
+
+
+def _limb_touched(row: dict) -> bool:
+    """A link other than the feet touched the terrain, before the fall if the robot fell (rows
+    of older runs have no record: False)."""
+    first = [t for t, _body, _geom in row.get("limb_contacts", [])]
+    return bool(first) and (not row["fell"] or min(first) <= row["fell_at_s"])
+
+
+def _first_limb(row: dict) -> str:
+    if "limb_contacts" not in row:
+        return "?"
+    if not row["limb_contacts"]:
+        return "-"
+    t, body, geom = row["limb_contacts"][0]
+    return f"{t:.2f} ({body.removesuffix('_link')} on {geom})"
 
 
 def _method_name(row: dict) -> str:

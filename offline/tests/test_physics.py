@@ -30,8 +30,10 @@ def test_physics_command_table_trials_and_resume(tmp_path, capsys):
     rows = json.loads((tmp_path / "physics.json").read_text())
     assert len(rows) == 1 and rows[0]["steps_walked"] == 2 and not rows[0]["fell"] and rows[0]["window_end"] == 2
     assert rows[0]["trial"] == 0
-    # family, method, windows, trials, runs, window walked, episodes, fell, walked in every trial, failed cycles
-    assert "| flat | LG-RHP | 1 | 1 | 1 | 1 | 1 | 0 | 1 | 0 |" in (tmp_path / "physics.md").read_text()
+    # family, method, windows, trials, runs, window walked, episodes, fell, walked in every trial, failed cycles,
+    # and the runs in which a link other than the feet touched the terrain (of them, fell)
+    assert "| flat | LG-RHP | 1 | 1 | 1 | 1 | 1 | 0 | 1 | 0 | 0 (0) |" in (tmp_path / "physics.md").read_text()
+    assert rows[0]["limb_contacts"] == []
     capsys.readouterr()
     assert physics.main(args) == 0  # resumed: nothing walked again
     assert json.loads((tmp_path / "physics.json").read_text()) == rows
@@ -39,7 +41,7 @@ def test_physics_command_table_trials_and_resume(tmp_path, capsys):
     rows2 = json.loads((tmp_path / "physics.json").read_text())
     assert rows2[0] == rows[0] and [r["trial"] for r in rows2] == [0, 1]
     text = (tmp_path / "physics.md").read_text()
-    assert "| flat | LG-RHP | 1 | 2 | 2 | 2 | 2 | 0 | 1 | 0 |" in text and "| 2/2 (2) | 2, 2 of 2 |" in text
+    assert "| flat | LG-RHP | 1 | 2 | 2 | 2 | 2 | 0 | 1 | 0 | 0 (0) |" in text and "| 2/2 (2) | 2, 2 of 2 |" in text
 
 
 def test_a_physics_folder_is_not_resumed_under_another_config_patch(tmp_path, monkeypatch, capsys):

@@ -20,7 +20,7 @@ from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.stance import initial_feet
 from lgrhp_core.talos import load_talos
 from lgrhp_core.terrain import Terrain
-from lgrhp_sim.mujoco_model import build_model, sim_config
+from lgrhp_sim.mujoco_model import TERRAIN_GROUP, build_model, sim_config
 
 # Start surfaces must be horizontal to this tolerance for the half-sitting posture to stand on
 # them flat (generated terrains' start patches are exactly flat).
@@ -98,6 +98,10 @@ class TalosSim:
         self._geom_foot = np.full(m.ngeom, -1, dtype=int)
         for foot, body in self._foot_body.items():
             self._geom_foot[m.geom_bodyid == body] = foot
+        # robot geoms other than the feet, and the terrain's (for the limbs' terrain contacts)
+        robot_root = int(m.body_rootid[self._foot_body[LEFT]])
+        self._limb_geom = (m.body_rootid[m.geom_bodyid] == robot_root) & (self._geom_foot < 0)
+        self._terrain_geom = m.geom_group == TERRAIN_GROUP
         self._fall_drop_m = float(cfg["fall_base_drop_m"])
         self._fall_cos_tilt = float(np.cos(np.radians(cfg["fall_tilt_deg"])))
         # preallocated scratch (the contact loop runs every control period)
@@ -263,6 +267,26 @@ class TalosSim:
                     w[:3] += sign * f_w
                     w[3:] += sign * (np.cross(arm, f_w) + t_w)
         return out
+
+    def limb_terrain_contacts(self) -> list[tuple[str, str]]:
+        """(robot body, terrain geom) names of the current contacts between the terrain and a
+        robot link other than the feet (a shin on a neighbouring patch's side, a knee on the
+        ground): the centroidal plans do not model them, so each one is worth knowing."""
+        d = self.data
+        if d.ncon == 0:
+            return []
+        geoms = d.contact.geom[: d.ncon]
+        hit = (self._limb_geom[geoms[:, 0]] & self._terrain_geom[geoms[:, 1]]) | (
+            self._limb_geom[geoms[:, 1]] & self._terrain_geom[geoms[:, 0]])
+        if not hit.any():
+            return []
+        mj, m = self._mj, self.model
+        out = set()
+        for g1, g2 in geoms[hit]:
+            limb, ground = (g1, g2) if self._limb_geom[g1] else (g2, g1)
+            out.add((mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[limb])),
+                     mj.mj_id2name(m, mj.mjtObj.mjOBJ_GEOM, int(ground))))
+        return sorted(out)
 
     def _higher_sole_z(self) -> float:
         return float(max(self.data.site_xpos[s][2] for s in self._site.values()))

@@ -160,3 +160,24 @@ def test_fallen(flat_sim):
     sim.reset(q)
     sim.data.qpos[3:7] = [tilted[6], tilted[3], tilted[4], tilted[5]]
     assert sim.fallen()
+
+
+def test_limb_terrain_contacts_name_the_links_other_than_the_feet(flat_sim):
+    """Standing: only the feet touch the terrain. The robot 0.45 m lower (its knees and shins
+    through the ground): the shins' contacts are named, the feet never."""
+    import mujoco
+
+    from lgrhp_sim.simulator import initial_configuration
+
+    sim = flat_sim
+    q = initial_configuration(sim.terrain)
+    sim.reset(q)
+    assert sim.data.ncon >= 4 and sim.limb_terrain_contacts() == []  # the soles only
+    sim.data.qpos[2] -= 0.45
+    mujoco.mj_forward(sim.model, sim.data)
+    contacts = sim.limb_terrain_contacts()
+    bodies = {body for body, _geom in contacts}
+    assert {"leg_left_4_link", "leg_right_4_link"} & bodies, contacts
+    assert not bodies & {"leg_left_6_link", "leg_right_6_link"}
+    assert all(geom.startswith("surface_") for _body, geom in contacts)
+    sim.reset(q)
