@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lgrhp_core.config import PATCH_ENV, config_patch, patch_prefix
 from lgrhp_core.methods import PLANNER_METHODS, display_name, paper_baseline_steps
 from lgrhp_offline.analysis import sim_rtf
 from lgrhp_offline.contact_margins import format_mm, format_use, margin_minima, step_margins
@@ -327,6 +328,11 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "closed_loop.json"
     done = {} if args.fresh or not store.exists() else {r["case"]: r for r in json.loads(store.read_text())}
+    # a folder holds the runs of one configuration: resuming it under another patch would mix them
+    made_with = {r.get("config_patch", "") for r in done.values()}
+    if made_with and made_with != {config_patch()}:
+        parser.error(f"{store} holds runs made with {PATCH_ENV}={' or '.join(map(repr, sorted(made_with)))}, "
+                     f"this run has {config_patch()!r}: use another --out or --fresh")
     with tempfile.TemporaryDirectory(prefix="lgrhp-bench-") as tmp:
         work = Path(tmp)
         for family, seed, method, mode in tqdm(jobs, desc="closed-loop runs", unit="run"):
@@ -334,14 +340,16 @@ def main(argv: list[str] | None = None) -> int:
             if case in done and not args.redo:
                 continue
             done[case] = stand(args.stand_seconds, work) if family == "stand" else walk(family, seed, method, mode, work)
+            done[case]["config_patch"] = config_patch()
             store.write_text(json.dumps(list(done.values()), indent=1) + "\n")
     order = {("stand" if f == "stand" else f"{f}_{s:05d}_{m}_{mo}"): i for i, (f, s, m, mo) in enumerate(jobs)}
     rows = sorted((r for r in done.values() if r["case"] in order), key=lambda r: order[r["case"]])
     offline = offline_rates()
-    text = (f"`./lgrhp bench closed-loop {' '.join(argv or [])}`\n\n## Totals\n\n{totals(rows, offline)}\n\n"
+    command = f"{patch_prefix()}./lgrhp bench closed-loop {' '.join(argv or [])}".strip()
+    text = (f"`{command}`\n\n## Totals\n\n{totals(rows, offline)}\n\n"
             f"## CPU time per simulated second, by node [s/s]\n\n{cpu_table(rows)}\n\n"
             f"## Runs\n\n{table(rows, offline)}\n")
     print(text)
     (args.out / "closed_loop.md").write_text(text)
-    publish("closed-loop", text, f"./lgrhp bench closed-loop {' '.join(argv or [])}".strip(), args.out)
+    publish("closed-loop", text, command, args.out)
     return 0

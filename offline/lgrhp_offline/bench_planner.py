@@ -22,20 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+from lgrhp_core.config import patch_prefix
 from lgrhp_offline.paths import BENCHMARK_DIR as OUT_DIR
 from lgrhp_offline.results import publish
 
 METHODS = ["baseline_ph1", "baseline_ph2", "baseline_ph3", "lgrhp_perfect"]
-
-
-def patch_prefix() -> str:
-    """The configuration patch this run was made with, as the command's prefix (or nothing)."""
-    import os
-
-    from lgrhp_core.config import PATCH_ENV
-
-    patch = os.environ.get(PATCH_ENV)
-    return f"{PATCH_ENV}='{patch}' " if patch else ""
 
 
 def _terrain_list(cs1: int, cs2: int, seed0: int, cs2_family: str = "CS2-any"):

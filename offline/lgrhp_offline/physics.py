@@ -33,7 +33,7 @@ from typing import Callable
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
-from lgrhp_core.config import PATCH_ENV
+from lgrhp_core.config import PATCH_ENV, config_patch, patch_prefix
 from lgrhp_core.margins import contact_margins as plan_margins
 from lgrhp_offline import contact_margins as margins
 
@@ -450,7 +450,7 @@ def main(argv: list[str] | None = None) -> int:
     store = args.out / "physics.json"
     rows = json.loads(store.read_text()) if store.exists() else []
     # a folder holds the runs of one configuration: resuming it under another patch would mix them
-    patch = os.environ.get(PATCH_ENV, "")
+    patch = config_patch()
     made_with = {r.get("config_patch", "") for r in rows}
     if made_with and made_with != {patch}:
         parser.error(f"{store} holds runs made with {PATCH_ENV}={' or '.join(map(repr, sorted(made_with)))}, "
@@ -464,7 +464,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({**row, "config_patch": patch})
         store.write_text(json.dumps(rows, indent=1) + "\n")
     text = table(rows)
-    command = f"{PATCH_ENV}='{patch}' " * bool(patch) + f"./lgrhp physics {' '.join(argv or [])}"
+    command = f"{patch_prefix()}./lgrhp physics {' '.join(argv or [])}"
     (args.out / "physics.md").write_text(f"`{command}`\n\n{text}\n")
     print(text)
     return 0

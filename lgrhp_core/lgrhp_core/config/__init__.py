@@ -38,6 +38,17 @@ def config_file() -> Path:
     return data_path("lgrhp_core", "config/lgrhp.yaml", Path(str(resources.files(__package__).joinpath("lgrhp.yaml"))))
 
 
+def config_patch() -> str:
+    """This process's ``LGRHP_CONFIG_PATCH`` ("" when unset): results record it with their command."""
+    return os.environ.get(PATCH_ENV, "")
+
+
+def patch_prefix() -> str:
+    """The configuration patch of this run as a command's prefix (or nothing)."""
+    patch = config_patch()
+    return f"{PATCH_ENV}='{patch}' " if patch else ""
+
+
 @functools.lru_cache(maxsize=1)
 def load_config() -> dict[str, Any]:
     """Return the parsed project configuration (a fresh dict per process, do not mutate)."""
