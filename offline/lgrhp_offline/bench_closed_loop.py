@@ -90,13 +90,19 @@ def offline_rates(path: Path = EVALUATION_DIR / "cycles.csv") -> dict:
     return out
 
 
+def ground_truth_verdicts(path: Path = EVALUATION_DIR / "episodes.csv") -> dict[str, bool]:
+    """{terrain name: whether the 3-step-PH ground truth walks its window offline} over the
+    terrains the offline evaluation rolled the ground truth out on."""
+    if not path.exists():
+        return {}
+    with path.open() as f:
+        return {r["terrain"]: r["outcome"] != "fail" for r in csv.DictReader(f) if r["method"].startswith("ground truth")}
+
+
 def walkable_cs2_seeds(family: str = "CS2", path: Path = EVALUATION_DIR / "episodes.csv") -> list[int]:
     """Held-out seeds of a CS2 family whose window the 3-step-PH ground truth walks offline."""
-    if not path.exists():
-        return []
-    with path.open() as f:
-        rows = [r for r in csv.DictReader(f) if r["family"] == family and r["method"].startswith("ground truth")]
-    return sorted(int(r["terrain"].split("_")[1]) for r in rows if r["outcome"] != "fail")
+    return sorted(int(name.split("_")[1]) for name, walks in ground_truth_verdicts(path).items()
+                  if walks and name.rsplit("_", 1)[0] == family)
 
 
 def stand(seconds: float, work: Path) -> dict:
@@ -241,13 +247,26 @@ def _machine(run: dict) -> str:
     return f"{run['machine_probe_s']:.2f} s" if run.get("machine_probe_s") else "-"
 
 
-def totals(rows: list[dict], offline: dict) -> str:
+def _of_ground_truths(rs: list[dict], ground_truth: dict[str, bool]) -> str:
+    """Of the runs whose terrain the ground truth walks offline: window walked / window walked
+    and no fall in the whole run ("-" without offline ground-truth rollouts of these terrains)."""
+    if not any(r["terrain"] in ground_truth for r in rs):
+        return "- | -"
+    walkable = [r for r in rs if ground_truth.get(r["terrain"])]
+    return (f"{sum(crossed(r) for r in walkable)}/{len(walkable)} | "
+            f"{sum(crossed(r) and not r['fell'] for r in walkable)}/{len(walkable)}")
+
+
+def totals(rows: list[dict], offline: dict, ground_truth: dict[str, bool] | None = None) -> str:
     """Per family, method and mode: on-time rate against the offline one on the same terrains,
-    episodes walked, windows crossed, falls."""
+    episodes walked, windows crossed (over all, and over the terrains ``ground_truth``, {terrain:
+    walked offline}, says the ground truth walks), falls."""
+    ground_truth = ground_truth or {}
     lines = ["| family | method | mode | runs | cycles on time (graph) | offline on time, same terrains | "
-             "deadlines missed | fallbacks | whole episode walked | window walked | fell | "
+             "deadlines missed | fallbacks | whole episode walked | window walked | "
+             "window walked, of those the ground truth walks offline | and no fall in the run | fell | "
              "fell with every cycle on time | smallest CoP margin planned / measured | largest friction use planned / measured |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups: dict = {}
     for r in rows:
         if r["case"] != "stand":
@@ -259,7 +278,8 @@ def totals(rows: list[dict], offline: dict) -> str:
         walked = sum(r["steps_walked"] >= r["episode_steps"] and not r["fell"] for r in rs)
         lines.append(f"| {family} | {method} | {mode} | {len(rs)} | {_pct(on, n)} ({on}/{n}) | {_pct(off_on, off_n)} | "
                      f"{sum(r['deadlines_missed'] for r in rs)} | {sum(r['fallbacks'] for r in rs)} | {walked}/{len(rs)} | "
-                     f"{sum(crossed(r) for r in rs)}/{len(rs)} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
+                     f"{sum(crossed(r) for r in rs)}/{len(rs)} | {_of_ground_truths(rs, ground_truth)} | "
+                     f"{sum(r['fell'] for r in rs)}/{len(rs)} | "
                      f"{sum(r['fell'] and r['on_time'] == r['cycles'] for r in rs)}/{len(rs)} | "
                      f"{_group_margins([r.get('contact_minima') for r in rs])} |")
     return "\n".join(lines)
@@ -346,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = sorted((r for r in done.values() if r["case"] in order), key=lambda r: order[r["case"]])
     offline = offline_rates()
     command = f"{patch_prefix()}./lgrhp bench closed-loop {' '.join(argv or [])}".strip()
-    text = (f"`{command}`\n\n## Totals\n\n{totals(rows, offline)}\n\n"
+    text = (f"`{command}`\n\n## Totals\n\n{totals(rows, offline, ground_truth_verdicts())}\n\n"
             f"## CPU time per simulated second, by node [s/s]\n\n{cpu_table(rows)}\n\n"
             f"## Runs\n\n{table(rows, offline)}\n")
     print(text)
