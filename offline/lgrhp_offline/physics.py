@@ -64,13 +64,22 @@ def _foot_line(name: str, normal_n: float, cop: np.ndarray, friction_ratio: floa
     return f"{name} {normal_n:.0f} N cop ({1000 * cop[0]:.0f}, {1000 * cop[1]:.0f}) mm use {friction_ratio / mu:.2f}"
 
 
+def moment_about(point_w: np.ndarray, points_w: np.ndarray, forces_w: np.ndarray) -> np.ndarray:
+    """The moment about ``point_w`` (3,) of forces ``forces_w`` (n, 3) acting at ``points_w``
+    (n, 3), world frame [N m]."""
+    return np.cross(np.asarray(points_w) - point_w, forces_w).sum(axis=0)
+
+
 def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_height_m: float,
                 sole_half_m: np.ndarray) -> str:
     """One line of what the controller and the simulator do at time t: the QP's status, the CoM
     error (measured - planned) [mm], the QP joint nearest its URDF limit [rad], the torque nearest
     its limit (a share of it), and per loaded foot the measured, the plan's and the QP's normal
     force, centre of pressure in the sole frame [mm] and friction use |f_t| / (mu f_n) against the
-    world's mu."""
+    world's mu; then the moment of the contact forces about the CoM [N m], world frame, that the
+    plan asks for (its angular momentum rate) and that the QP's forces make: where they differ the
+    whole body's motion (a swinging leg, the torso) needs a moment the centroidal plan did not
+    budget, and the QP's CoP moves by it."""
     q = wbc._qr  # the QP model's configuration of this tick
     room = np.minimum(q[7:] - wbc.q_lower_qp, wbc.q_upper_qp - q[7:])
     names = list(wbc.qp_model.names)[2:]
@@ -102,6 +111,11 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
             if fz >= margins.LOADED_FRACTION * wbc.weight_n:
                 cop = forces_sole[:, 2] @ wbc.corners_sole[:, :2] / fz
                 parts.append(_foot_line(f"{'LR'[foot]} QP", fz, cop, math.hypot(*forces_sole.sum(axis=0)[:2]) / fz, mu))
+    qp_moment = sum((moment_about(out.com_w, position_w + wbc.corners_sole @ rotation_w.T, out.forces[foot])
+                     for foot, (position_w, rotation_w) in soles.items() if foot in out.forces), np.zeros(3))
+    plan_moment = np.asarray(ref.ang_mom_rate_w)
+    parts.append(f"moment about the CoM plan ({plan_moment[0]:.0f}, {plan_moment[1]:.0f}, {plan_moment[2]:.0f}) "
+                 f"QP ({qp_moment[0]:.0f}, {qp_moment[1]:.0f}, {qp_moment[2]:.0f}) N m")
     return " | ".join(parts)
 
 

@@ -20,6 +20,7 @@ def test_lgrhp_walks_flat_ground_through_physics():
     # the diagnostics: every 0.5 s from 1 s until the robot stood a second after the last step
     diagnostics = [line for line in lines if "nearest limit" in line]
     assert len(diagnostics) >= 10 and all(" measured " in line for line in diagnostics)
+    assert all("moment about the CoM plan (" in line for line in diagnostics)
     assert run.end_s >= sum(p.executed_duration_s for p in run.plans.values()) + 1.3 + 1.0 - 0.01
 
 
@@ -65,3 +66,13 @@ def test_a_trial_nudges_the_start_and_trial_0_does_not():
     assert 0 < abs(nudged[0][0:2]).max() < 5 * physics.TRIAL_BASE_SPEED_MPS
     assert (nudged[0] == nudged[1]).all() and (nudged[0] != nudged[2]).any()  # seeded by the trial
     assert (nudged[0][2:] == still[2:]).all()
+
+
+def test_moment_about_a_point():
+    """A foot's vertical load 2 cm to the left of the CoM rolls the robot to the right (+x moment),
+    and a backward push at the sole, 0.8 m below the CoM, pitches it forward (+y)."""
+    import numpy as np
+
+    com = np.array([0.0, 0.0, 0.8])
+    moment = physics.moment_about(com, [[0.0, 0.02, 0.0], [0.0, 0.0, 0.0]], [[0.0, 0.0, 500.0], [-10.0, 0.0, 0.0]])
+    assert np.allclose(moment, [0.02 * 500.0, 0.8 * 10.0, 0.0])
