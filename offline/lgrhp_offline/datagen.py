@@ -194,8 +194,8 @@ def unlisted_shards(out_dir: Path, families: dict[str, int]) -> list[dict]:
 
 def ground_truth_settings() -> dict:
     """The configuration values the ground truth's plans depend on beyond the code (the contact
-    margins, friction, CoM polytopes, patch-edge margin, CoM height cost): a data set is made under
-    one set of them."""
+    margins, friction, CoM polytopes, patch-edge margin, CoM height cost, phase duration bounds): a
+    data set is made under one set of them."""
     from lgrhp_core.config import load_config
     from lgrhp_planner.to.formulation import com_height_settings
 
@@ -208,14 +208,17 @@ def ground_truth_settings() -> dict:
             "contact.friction_use_max": float(contact.get("friction_use_max", 1.0)),
             "planner.com_polytope": str(planner.get("com_polytope", "inner")),
             "planner.com_polytope_slack_m": float(planner.get("com_polytope_slack_m", 0.0)),
-            "planner.foot_edge_margin_m": float(planner["foot_edge_margin_m"])}
+            "planner.foot_edge_margin_m": float(planner["foot_edge_margin_m"]),
+            "planner.double_support_s": [float(v) for v in planner["double_support_s"]],
+            "planner.swing_s": [float(v) for v in planner["swing_s"]]}
 
 
 #: what a data set made before its manifest recorded the settings was made with
 SETTINGS_BEFORE_RECORDED = {"contact.friction_coefficient": 0.3, "contact.cop_margin_m": 0.0,
                             "contact.friction_use_max": 1.0, "planner.com_polytope": "inner",
                             "planner.com_polytope_slack_m": 0.0, "planner.foot_edge_margin_m": 0.0,
-                            "planner.com_height": "off"}
+                            "planner.com_height": "off", "planner.double_support_s": [0.05, 0.5],
+                            "planner.swing_s": [0.7, 1.2]}
 
 
 class DataSetSettingsError(RuntimeError):
