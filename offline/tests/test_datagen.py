@@ -40,7 +40,7 @@ def test_tiny_datagen_run_and_resume(tmp_path, monkeypatch, capsys):
     # the manifest says what the ground truth was made under; other settings do not extend it
     assert manifest["ground_truth_settings"] == ground_truth_settings()
     assert manifest["ground_truth_settings"]["planner.com_height"] == "off"
-    assert manifest["ground_truth_settings"]["planner.double_support_s"] == [0.05, 0.5]
+    assert manifest["ground_truth_settings"]["planner.double_support_s"] == list(load_config()["planner"]["double_support_s"])
     # a manifest from before the CoM height cost was recorded: made without it, so it resumes
     del manifest["ground_truth_settings"]["planner.com_height"]
     (tmp_path / "manifest.json").write_text(json.dumps(manifest))
