@@ -6,7 +6,8 @@ the knots: CoM position and velocity with cubic Hermite pieces, the CoM accelera
 rate of angular momentum from the plan's piecewise-constant forces (the TO's forward Euler
 dynamics), the angular momentum linearly. The swing foot follows a min-jerk path from its
 lift-off pose to the planned landing, rising first and coming down from above
-(:class:`SwingTrajectory`).
+(:class:`SwingTrajectory`). With a :class:`TouchDown` wait, a foot still above its landing
+surface at the planned touch-down keeps coming down, unloaded, until it meets it.
 
 All positions and vectors are in the world frame.
 """
@@ -30,6 +31,26 @@ def _read_only_zeros(*shape: int) -> np.ndarray:
 
 _ZERO_TWIST = _read_only_zeros(6)
 _ZERO_FORCES = _read_only_zeros(4, 3)
+
+
+@dataclass(frozen=True)
+class TouchDown:
+    """When a landing foot is loaded (``controller.touch_down``). ``max_wait_s`` 0: at the plan's
+    touch-down time, wherever the foot is. Otherwise a foot whose measured sole is more than
+    ``gap_m`` above its landing pose (along the landing surface's normal) at that time keeps
+    descending at ``descent_speed_mps``, in swing and unloaded, until it is within ``gap_m`` or
+    ``max_wait_s`` has passed; its force bound ramps up from then. The QP would otherwise give
+    the plan's load to a foot in the air, and the robot drops onto it."""
+
+    max_wait_s: float = 0.0
+    gap_m: float = 0.005
+    descent_speed_mps: float = 0.1
+
+    @classmethod
+    def from_config(cls, controller_cfg: dict) -> TouchDown:
+        td = controller_cfg.get("touch_down", {})
+        return cls(float(td.get("max_wait_s", 0.0)), float(td.get("gap_m", 0.005)),
+                   float(td.get("descent_speed_mps", 0.1)))
 
 
 @dataclass
@@ -152,8 +173,12 @@ class PlanReference:
 
     def __init__(self, plan: Plan, cycle: int, start_time_s: float, lift_off_sole_w: dict, sole_height_m: float,
                  weight_n: float, ramp_s: float, clearance_m: float, landing_depth_m: float = 0.0,
-                 terrain=None, foot_half_size_m: tuple[float, float] = (0.105, 0.065)) -> None:
+                 terrain=None, foot_half_size_m: tuple[float, float] = (0.105, 0.065),
+                 touch_down: TouchDown = TouchDown()) -> None:
         self.plan, self.cycle, self.t0 = plan, cycle, float(start_time_s)
+        self.touch_down = touch_down
+        self.touched_down_s: float | None = None  # when the landing foot was loaded (since the start)
+        self._waited = False
         self.mass = plan.mass_kg
         self.gravity = np.array([0.0, 0.0, -9.81])
         self.durations = np.asarray(plan.phase_durations_s[:3], float)
@@ -174,7 +199,8 @@ class PlanReference:
         # the swing aims landing_depth_m into the surface: a foot that ends a hair early or high
         # still touches down by the schedule's end instead of hovering while it is given weight
         ground = terrain.max_height_m(footprint_path(p0, land_pos, foot_half_size_m)) if terrain is not None else -np.inf
-        self.swing = SwingTrajectory(p0, r0, land_pos - landing_depth_m * land_rot[:, 2], land_rot, t_lift, t_land,
+        self._swing_end = land_pos - landing_depth_m * land_rot[:, 2]
+        self.swing = SwingTrajectory(p0, r0, self._swing_end, land_rot, t_lift, t_land,
                                      clearance_m, ground + sole_height_m)
         # per knot interval: total force and its moment about the world origin, so that the rate
         # of angular momentum about the CoM c is moment - c x force (no per-tick (8, 3) products)
@@ -199,7 +225,9 @@ class PlanReference:
         k = min(max(bisect.bisect_right(times, tau) - 1, 0), self.end_knot - 1)
         return k, times[k], times[k + 1] - times[k]
 
-    def at(self, t: float) -> CentroidalReference:
+    def at(self, t: float, sole_poses: dict | None = None) -> CentroidalReference:
+        """The reference at simulated time t; ``sole_poses`` {foot: (pos, rot)} measured now (the
+        touch-down wait needs the landing foot's)."""
         plan = self.plan
         tau = min(max(t - self.t0, 0.0), self.duration_s)
         k, tk, dt = self._knot_interval(tau)
@@ -215,9 +243,24 @@ class PlanReference:
         ang_rate = self._moment_sum[k] - np.array([com[1] * f[2] - com[2] * f[1], com[2] * f[0] - com[0] * f[2],
                                                    com[0] * f[1] - com[1] * f[0]])
         ang = plan.ang_mom_w[k] + s * self._ang_mom_step[k]
-        return CentroidalReference(com, com_vel, com_acc, ang, ang_rate, self._feet(t, tau, forces), self.cycle)
+        return CentroidalReference(com, com_vel, com_acc, ang, ang_rate, self._feet(t, tau, forces, sole_poses),
+                                   self.cycle)
 
-    def _feet(self, t: float, tau: float, forces: np.ndarray) -> dict[int, FootReference]:
+    def _still_above(self, tau: float, sole_poses: dict | None) -> bool:
+        """The landing foot has not met its surface yet (the touch-down wait; see :class:`TouchDown`)."""
+        if self.touched_down_s is not None:
+            return False
+        wait = self.touch_down
+        if wait.max_wait_s > 0.0 and sole_poses is not None and tau - self._touch_down_s < wait.max_wait_s:
+            pos, rot = self.landing
+            if float((sole_poses[self.swing_foot][0] - pos) @ rot[:, 2]) > wait.gap_m:
+                self._waited = True
+                return True
+        # on time: the plan's touch-down; after a wait: now
+        self.touched_down_s = tau if self._waited else self._touch_down_s
+        return False
+
+    def _feet(self, t: float, tau: float, forces: np.ndarray, sole_poses: dict | None = None) -> dict[int, FootReference]:
         t_lift, t_land = self._lift_off_s, self._touch_down_s
         full = 2.0 * self.weight_n
         feet = {}
@@ -233,9 +276,15 @@ class PlanReference:
             elif tau < t_land:
                 pos, rot, vel, acc = self.swing.at(t)
                 feet[foot] = FootReference(False, pos, rot, vel, acc, 0.0, _ZERO_FORCES)
+            elif self._still_above(tau, sole_poses):  # late: keep coming down, unloaded
+                rot = self.landing[1]
+                speed = self.touch_down.descent_speed_mps
+                pos = self._swing_end - rot[:, 2] * speed * (tau - t_land)
+                feet[foot] = FootReference(False, pos, rot, np.concatenate((-speed * rot[:, 2], np.zeros(3))),
+                                           _ZERO_TWIST, 0.0, _ZERO_FORCES)
             else:  # landing: force bound ramps up after touch-down
                 pos, rot = self.landing
-                bound = full * min(1.0, max(0.0, (tau - t_land) / self.ramp_s))
+                bound = full * min(1.0, max(0.0, (tau - self.touched_down_s) / self.ramp_s))
                 feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, bound, f)
         return feet
 

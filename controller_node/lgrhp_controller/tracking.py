@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lgrhp_controller.reference import CentroidalReference, PlanReference, standing_reference
+from lgrhp_controller.reference import CentroidalReference, PlanReference, TouchDown, standing_reference
 from lgrhp_core import LEFT, RIGHT
 from lgrhp_core.cycle import EXECUTING, FALLBACK, ONLINE, STANDING, STATUS_NAMES
 from lgrhp_core.plan import Plan
@@ -86,6 +86,7 @@ class PlanSchedule:
     verdict_timeout_s: float = 10.0
     landing_depth_m: float = 0.0
     foot_half_size_m: tuple[float, float] = (0.105, 0.065)
+    touch_down: TouchDown = field(default_factory=TouchDown)
     current: PlanReference | None = None
     next_cycle: int = 0
     boundary_s: float | None = None      # when the next cycle's step is due (its deadline)
@@ -139,7 +140,7 @@ class PlanSchedule:
             self._stand_until_s = None
             self._ask(STANDING, -1, self.next_cycle, t + self.standing_budget_s)
         if self.current is not None:
-            return self.current.at(t)
+            return self.current.at(t, sole_poses)
         if self._standing is None:
             self._standing = standing_reference(self._stand_com(sole_poses, com_w), sole_poses, self.weight_n)
         return self._standing
@@ -171,7 +172,7 @@ class PlanSchedule:
             plan = offered.plan
             self.current = PlanReference(plan, cycle, boundary, sole_poses, self.sole_height_m, self.weight_n,
                                          self.force_ramp_s, self.swing_clearance_m, self.landing_depth_m, self.terrain,
-                                         self.foot_half_size_m)
+                                         self.foot_half_size_m, self.touch_down)
             self._standing = None
             self.attempts = 0
             self.next_cycle = cycle + 1

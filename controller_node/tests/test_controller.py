@@ -164,6 +164,41 @@ def test_swing_clears_the_ground_under_its_path(flat_plan, wbc):
         assert swing.at(swing.t0 + frac * swing.duration)[0][2] == pytest.approx(swing.apex_z)
 
 
+def test_a_late_landing_foot_keeps_coming_down_and_is_loaded_when_it_meets_the_surface(flat_plan, wbc):
+    """controller.touch_down: at the planned touch-down a foot measured 2 cm above its landing pose
+    stays in swing, unloaded, descending; once within the gap it is in contact and its force bound
+    ramps up from then. Without the wait (max_wait_s 0) it is loaded at the planned time."""
+    from lgrhp_controller.reference import TouchDown
+
+    soles = wbc.sole_poses(wbc.talos.q_reference)
+    wait = TouchDown(max_wait_s=0.1, gap_m=0.005, descent_speed_mps=0.1)
+    refs = {name: PlanReference(flat_plan, 0, 0.0, soles, 0.003, wbc.weight_n, 0.05, 0.06, landing_depth_m=0.01,
+                                touch_down=td) for name, td in (("wait", wait), ("plain", TouchDown()))}
+    swing = refs["wait"].swing_foot
+    t_land = float(sum(flat_plan.phase_durations_s[:2]))
+    land_pos, land_rot = refs["wait"].landing
+    above = {**soles, swing: (land_pos + 0.02 * land_rot[:, 2], land_rot)}
+    on = {**soles, swing: (land_pos, land_rot)}
+    assert flat_plan.phase_durations_s[2] > 0.045  # every time below is inside its landing phase
+    t = t_land + 0.01
+    late = refs["wait"].at(t, above).feet[swing]
+    assert not late.in_contact and late.max_normal_force_n == 0.0
+    # 10 ms of descent at 0.1 m/s below the swing's end (1 cm into the surface)
+    np.testing.assert_allclose(late.pos_w, land_pos - land_rot[:, 2] * (0.01 + 0.1 * 0.01), atol=1e-9)
+    np.testing.assert_allclose(late.vel_w[:3], -0.1 * land_rot[:, 2], atol=1e-12)
+    plain = refs["plain"].at(t, above).feet[swing]
+    assert plain.in_contact and plain.max_normal_force_n == pytest.approx(2 * wbc.weight_n * 0.01 / 0.05)
+    # it meets the surface 5 ms later: loaded, the ramp starting then
+    met = refs["wait"].at(t + 0.005, on).feet[swing]
+    assert met.in_contact and met.max_normal_force_n == 0.0
+    assert refs["wait"].at(t + 0.03, on).feet[swing].max_normal_force_n == pytest.approx(2 * wbc.weight_n * 0.025 / 0.05)
+    # a foot that never meets it is loaded after max_wait_s
+    never = PlanReference(flat_plan, 0, 0.0, soles, 0.003, wbc.weight_n, 0.05, 0.06,
+                          touch_down=TouchDown(max_wait_s=0.03, gap_m=0.005, descent_speed_mps=0.1))
+    assert not never.at(t_land + 0.02, above).feet[swing].in_contact
+    assert never.at(t_land + 0.03, above).feet[swing].in_contact
+
+
 def test_update_state_then_compute_equals_compute(wbc):
     q = wbc.talos.q_reference.copy()
     v = np.random.default_rng(1).normal(0, 0.05, wbc.nv)

@@ -190,6 +190,10 @@ controller:
   qp_max_inner_iterations: 100
   swing_clearance_m: 0.09              # apex of the swing above the highest ground under its path (6 cm: the foot scraped)
   landing_depth_m: 0.01                # the swing aims this far into the landing surface (sure touch-down)
+  # a landing foot still more than gap_m above its landing pose at the planned touch-down keeps coming
+  # down at descent_speed_mps, unloaded, for at most max_wait_s, and is loaded when it meets the surface
+  # (lgrhp_controller.reference.TouchDown; 0: loaded at the planned time wherever it is)
+  touch_down: {max_wait_s: 0.0, gap_m: 0.005, descent_speed_mps: 0.1}
 
 # Each node's ROS parameters and their defaults: a node declares exactly these (override with
 # `--ros-args -p name:=value`). Times in seconds; "" = unset. The controller also takes the
