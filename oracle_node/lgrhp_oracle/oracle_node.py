@@ -70,7 +70,8 @@ class OracleNode(Node):
             self.get_logger().warning(f"warm-up on the terrain's start state: {exc}")
         if self.start_sub is None:
             self.start_sub = self.create_subscription(CycleStart, topics.CYCLE_START, self._on_start, topics.CYCLE_DEPTH)
-        self.get_logger().info(f"terrain {terrain.name}: using {path.parent.name}/{path.name} ({self.oracle.metadata.get('family')})")
+        family = self.oracle.metadata.get("family")
+        self.get_logger().info(f"terrain {terrain.name}: using {path.parent.name}/{path.name} ({family})")
         held, self.held = self.held, None
         if held is not None and held.terrain_name == terrain.name:
             self._on_start(held)
