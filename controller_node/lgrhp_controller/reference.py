@@ -48,9 +48,7 @@ class TouchDown:
 
     @classmethod
     def from_config(cls, controller_cfg: dict) -> TouchDown:
-        td = controller_cfg.get("touch_down", {})
-        return cls(float(td.get("max_wait_s", 0.0)), float(td.get("gap_m", 0.005)),
-                   float(td.get("descent_speed_mps", 0.1)))
+        return cls(**{key: float(value) for key, value in controller_cfg["touch_down"].items()})
 
 
 @dataclass

@@ -99,9 +99,10 @@ def ground_truth_verdicts(path: Path = EVALUATION_DIR / "episodes.csv") -> dict[
         return {r["terrain"]: r["outcome"] != "fail" for r in csv.DictReader(f) if r["method"].startswith("ground truth")}
 
 
-def walkable_cs2_seeds(family: str = "CS2", path: Path = EVALUATION_DIR / "episodes.csv") -> list[int]:
-    """Held-out seeds of a CS2 family whose window the 3-step-PH ground truth walks offline."""
-    return sorted(int(name.split("_")[1]) for name, walks in ground_truth_verdicts(path).items()
+def walkable_cs2_seeds(family: str, verdicts: dict[str, bool]) -> list[int]:
+    """Held-out seeds of a CS2 family whose window the 3-step-PH ground truth walks offline
+    (``verdicts``: :func:`ground_truth_verdicts`)."""
+    return sorted(int(name.split("_")[1]) for name, walks in verdicts.items()
                   if walks and name.rsplit("_", 1)[0] == family)
 
 
@@ -340,7 +341,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fresh", action="store_true", help="forget the stored runs and start over")
     parser.add_argument("--redo", action="store_true", help="run the selected cases again, keep the other stored runs")
     args = parser.parse_args(argv)
-    cs2 = args.cs2_seeds if args.cs2_seeds is not None else walkable_cs2_seeds(args.cs2_family)[:args.cs2]
+    verdicts = ground_truth_verdicts()
+    cs2 = args.cs2_seeds if args.cs2_seeds is not None else walkable_cs2_seeds(args.cs2_family, verdicts)[:args.cs2]
     jobs = [("stand", None, None, None)]
     for method in args.methods:
         for mode in args.modes:
@@ -366,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = sorted((r for r in done.values() if r["case"] in order), key=lambda r: order[r["case"]])
     offline = offline_rates()
     command = f"{patch_prefix()}./lgrhp bench closed-loop {' '.join(argv or [])}".strip()
-    text = (f"`{command}`\n\n## Totals\n\n{totals(rows, offline, ground_truth_verdicts())}\n\n"
+    text = (f"`{command}`\n\n## Totals\n\n{totals(rows, offline, verdicts)}\n\n"
             f"## CPU time per simulated second, by node [s/s]\n\n{cpu_table(rows)}\n\n"
             f"## Runs\n\n{table(rows, offline)}\n")
     print(text)
