@@ -76,9 +76,11 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
     error (measured - planned) [mm], the QP joint nearest its URDF limit [rad], the torque nearest
     its limit (a share of it), and per loaded foot the measured, the plan's and the QP's normal
     force, centre of pressure in the sole frame [mm] and friction use |f_t| / (mu f_n) against the
-    world's mu; then the moment of the contact forces about the CoM [N m], world frame, that the
-    plan asks for (its angular momentum rate) and that the QP's forces make: where they differ the
-    whole body's motion (a swinging leg, the torso) needs a moment the centroidal plan did not
+    world's mu, and each stance sole's tilt from its planned orientation [deg]; then the moment of
+    the contact forces about the CoM [N m], world frame, that the plan asks for (its angular
+    momentum rate), that the plan's own forces make at their inset points (the two agree when the
+    reference is consistent) and that the QP's forces make: where the QP's differs, the whole
+    body's motion (a swinging leg, the torso) needs a moment the centroidal plan did not
     budget, and the QP's CoP moves by it."""
     q = wbc._qr  # the QP model's configuration of this tick
     room = np.minimum(q[7:] - wbc.q_lower_qp, wbc.q_upper_qp - q[7:])
@@ -100,6 +102,9 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
                                     measured.friction_ratio[0], mu))
         plan_foot = ref.feet.get(foot)
         if plan_foot is not None and plan_foot.in_contact:
+            # a sole not flat on its surface loads one edge whatever the QP asks
+            tilt = math.degrees(math.acos(np.clip(soles[foot][1][:, 2] @ np.asarray(plan_foot.rot_w)[:, 2], -1.0, 1.0)))
+            parts.append(f"{'LR'[foot]} tilt {tilt:.1f} deg")
             plan_sole = np.asarray(plan_foot.corner_forces_w) @ soles[foot][1]  # (4, 3) in the sole frame
             fz = plan_sole[:, 2].sum()
             if fz >= margins.LOADED_FRACTION * wbc.weight_n:
@@ -114,7 +119,12 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
     qp_moment = sum((moment_about(out.com_w, position_w + wbc.corners_sole @ rotation_w.T, out.forces[foot])
                      for foot, (position_w, rotation_w) in soles.items() if foot in out.forces), np.zeros(3))
     plan_moment = np.asarray(ref.ang_mom_rate_w)
+    # the plan's own forces at their inset points on the measured soles, about the plan's CoM
+    plan_force_moment = sum((moment_about(ref.com_pos_w, soles[foot][0] + plan_points @ soles[foot][1].T,
+                                          np.asarray(f.corner_forces_w))
+                             for foot, f in ref.feet.items() if f.in_contact and foot in soles), np.zeros(3))
     parts.append(f"moment about the CoM plan ({plan_moment[0]:.0f}, {plan_moment[1]:.0f}, {plan_moment[2]:.0f}) "
+                 f"plan's forces ({plan_force_moment[0]:.0f}, {plan_force_moment[1]:.0f}, {plan_force_moment[2]:.0f}) "
                  f"QP ({qp_moment[0]:.0f}, {qp_moment[1]:.0f}, {qp_moment[2]:.0f}) N m")
     return " | ".join(parts)
 

@@ -3,7 +3,9 @@ ground, the batch command's table and its resume."""
 from __future__ import annotations
 
 import json
+import re
 
+import numpy as np
 import pytest
 
 from lgrhp_core.cycle import ONLINE
@@ -21,6 +23,14 @@ def test_lgrhp_walks_flat_ground_through_physics():
     diagnostics = [line for line in lines if "nearest limit" in line]
     assert len(diagnostics) >= 10 and all(" measured " in line for line in diagnostics)
     assert all("moment about the CoM plan (" in line for line in diagnostics)
+    # the reference is self-consistent: the plan's forces make the angular momentum rate it plans
+    # (within interpolation, so judged on the median), and on flat ground the stance soles lie flat
+    moments = [re.search(r"plan \(([-\d]+), ([-\d]+), ([-\d]+)\) plan's forces \(([-\d]+), ([-\d]+), ([-\d]+)\)", line)
+               for line in diagnostics]
+    gaps = [np.abs(np.array(m.groups()[:3], float) - np.array(m.groups()[3:], float)).max() for m in moments]
+    assert np.median(gaps) <= 5.0, gaps
+    tilts = [float(t) for line in diagnostics for t in re.findall(r"[LR] tilt ([\d.]+) deg", line)]
+    assert tilts and max(tilts) < 2.0, tilts
     assert run.end_s >= sum(p.executed_duration_s for p in run.plans.values()) + 1.3 + 1.0 - 0.01
 
 
