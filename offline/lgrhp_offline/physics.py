@@ -73,8 +73,8 @@ def moment_about(point_w: np.ndarray, points_w: np.ndarray, forces_w: np.ndarray
 def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_height_m: float,
                 sole_half_m: np.ndarray) -> str:
     """One line of what the controller and the simulator do at time t: the QP's status, the CoM
-    error (measured - planned) [mm], the QP joint nearest its URDF limit [rad], the torque nearest
-    its limit (a share of it), and per loaded foot the measured, the plan's and the QP's normal
+    error (measured - planned) [mm] and its velocity's [mm/s], the QP joint nearest its URDF limit
+    [rad], the torque nearest its limit (a share of it), and per loaded foot the measured, the plan's and the QP's normal
     force, centre of pressure in the sole frame [mm] and friction use |f_t| / (mu f_n) against the
     world's mu, and each stance sole's tilt from its planned orientation [deg]; then the moment of
     the contact forces about the CoM [N m], world frame, that the plan asks for (its angular
@@ -89,8 +89,11 @@ def diagnostics(t: float, ref, out, wbc, sim, soles: dict, mu: float, sole_heigh
     tau_share = np.abs(out.tau[wbc.active]) / wbc.tau_max_qp
     busiest = int(np.argmax(tau_share))
     err = 1000 * (out.com_w - ref.com_pos_w)
+    # the velocity error drives the QP's CoM feedback as much as the position error does
+    vel_err = 1000 * (wbc.centroidal_state(*sim.state())[3:6] - ref.com_vel_w)
     parts = [f"t {t:6.3f} c{ref.cycle} {out.qp_status.replace('PROXQP_', '')} CoM err ({err[0]:.0f}, {err[1]:.0f}, "
-             f"{err[2]:.0f}) mm; nearest limit {names[near]} {room[near]:.3f} rad; torque {names[busiest]} "
+             f"{err[2]:.0f}) mm ({vel_err[0]:.0f}, {vel_err[1]:.0f}, {vel_err[2]:.0f}) mm/s; "
+             f"nearest limit {names[near]} {room[near]:.3f} rad; torque {names[busiest]} "
              f"{tau_share[busiest]:.2f}"]
     wrenches = sim.foot_wrenches(in_sole_frame=True)
     # the plan's force points: the sole's corners inset by the plans' CoP margin
