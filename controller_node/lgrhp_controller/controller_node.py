@@ -49,7 +49,7 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from lgrhp_controller.reference import TouchDown, standing_reference
+from lgrhp_controller.reference import TouchDown, force_ramp_from_load, standing_reference
 from lgrhp_controller.tracking import PlanSchedule
 from lgrhp_controller.tsid import ControlOutput, QpInfeasible, WholeBodyController
 from lgrhp_core import LEFT, RIGHT
@@ -176,7 +176,7 @@ class Controller(Node):
             standing_budget_s=float(lc["standing_budget_s"]), fallback_stand_s=float(lc["fallback_stand_s"]),
             max_attempts=int(lc["max_attempts"]), verdict_timeout_s=float(lc["verdict_timeout_s"]),
             landing_depth_m=float(self.wbc.cfg["landing_depth_m"]), foot_half_size_m=(foot.length_m / 2, foot.width_m / 2),
-            touch_down=TouchDown.from_config(self.wbc.cfg))
+            touch_down=TouchDown.from_config(self.wbc.cfg), force_ramp_from_load=force_ramp_from_load(self.wbc.cfg))
 
     def on_plan(self, msg) -> None:
         if self.schedule is None:

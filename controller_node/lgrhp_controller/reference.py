@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lgrhp_core import LEFT, RIGHT
+from lgrhp_core.config import ConfigError
 from lgrhp_core.plan import Plan
 
 
@@ -49,6 +50,15 @@ class TouchDown:
     @classmethod
     def from_config(cls, controller_cfg: dict) -> TouchDown:
         return cls(**{key: float(value) for key, value in controller_cfg["touch_down"].items()})
+
+
+def force_ramp_from_load(controller_cfg: dict) -> bool:
+    """``controller.force_ramp_from``: ``load`` (True; a foot's force bound ramps between zero and
+    the plan's load on it) or ``bound`` (between zero and the QP's bound, 2 x the weight)."""
+    choice = controller_cfg.get("force_ramp_from", "load")
+    if choice not in ("load", "bound"):
+        raise ConfigError(f"controller.force_ramp_from = {choice!r} is neither 'load' nor 'bound'")
+    return choice == "load"
 
 
 @dataclass
@@ -172,8 +182,9 @@ class PlanReference:
     def __init__(self, plan: Plan, cycle: int, start_time_s: float, lift_off_sole_w: dict, sole_height_m: float,
                  weight_n: float, ramp_s: float, clearance_m: float, landing_depth_m: float = 0.0,
                  terrain=None, foot_half_size_m: tuple[float, float] = (0.105, 0.065),
-                 touch_down: TouchDown = TouchDown()) -> None:
+                 touch_down: TouchDown = TouchDown(), ramp_from_load: bool = True) -> None:
         self.plan, self.cycle, self.t0 = plan, cycle, float(start_time_s)
+        self.ramp_from_load = ramp_from_load
         self.touch_down = touch_down
         self.touched_down_s: float | None = None  # when the landing foot was loaded (since the start)
         self._waited = False
@@ -269,7 +280,7 @@ class PlanReference:
                 feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, full, f)
             elif tau < t_lift:  # pre-swing: force bound ramps down before lift-off
                 pos, rot = self.stance_poses[foot]
-                bound = full * min(1.0, max(0.0, (t_lift - tau) / self.ramp_s))
+                bound = self._ramp_start_n(f, rot) * min(1.0, max(0.0, (t_lift - tau) / self.ramp_s))
                 feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, bound, f)
             elif tau < t_land:
                 pos, rot, vel, acc = self.swing.at(t)
@@ -282,9 +293,20 @@ class PlanReference:
                                            _ZERO_TWIST, 0.0, _ZERO_FORCES)
             else:  # landing: force bound ramps up after touch-down
                 pos, rot = self.landing
-                bound = full * min(1.0, max(0.0, (tau - self.touched_down_s) / self.ramp_s))
+                fraction = (tau - self.touched_down_s) / self.ramp_s
+                bound = full if fraction >= 1.0 else self._ramp_start_n(f, rot) * max(0.0, fraction)
                 feet[foot] = FootReference(True, pos, rot, _ZERO_TWIST, _ZERO_TWIST, bound, f)
         return feet
+
+    def _ramp_start_n(self, corner_forces_w: np.ndarray, rot: np.ndarray) -> float:
+        """Where a foot's force bound ramps from [N]: the plan's normal load on the foot now
+        (``ramp_from_load``), so that a foot's load goes to zero over the whole ramp, or the QP's
+        bound of 2 x the weight (then the bound only bites in the ramp's last few ms, and a
+        lifting foot's 400 N moved to the other foot within 10 ms: CS2 seed 59)."""
+        full = 2.0 * self.weight_n
+        if not self.ramp_from_load:
+            return full
+        return min(full, max(0.0, float((np.asarray(corner_forces_w) @ rot[:, 2]).sum())))
 
     def final_stance(self) -> dict:
         """Sole poses of both feet after the step (the next plan's lift-off poses)."""

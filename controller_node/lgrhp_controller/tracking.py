@@ -87,6 +87,7 @@ class PlanSchedule:
     landing_depth_m: float = 0.0
     foot_half_size_m: tuple[float, float] = (0.105, 0.065)
     touch_down: TouchDown = field(default_factory=TouchDown)
+    force_ramp_from_load: bool = True    # controller.force_ramp_from: load (True) or bound
     current: PlanReference | None = None
     next_cycle: int = 0
     boundary_s: float | None = None      # when the next cycle's step is due (its deadline)
@@ -172,7 +173,7 @@ class PlanSchedule:
             plan = offered.plan
             self.current = PlanReference(plan, cycle, boundary, sole_poses, self.sole_height_m, self.weight_n,
                                          self.force_ramp_s, self.swing_clearance_m, self.landing_depth_m, self.terrain,
-                                         self.foot_half_size_m, self.touch_down)
+                                         self.foot_half_size_m, self.touch_down, self.force_ramp_from_load)
             self._standing = None
             self.attempts = 0
             self.next_cycle = cycle + 1

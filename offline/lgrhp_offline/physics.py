@@ -143,7 +143,7 @@ class PhysicsLoop:
     that asks for a cycle (see :data:`PlanSource`)."""
 
     def __init__(self, terrain, expected_cycles: int, trial: int = 0) -> None:
-        from lgrhp_controller.reference import TouchDown
+        from lgrhp_controller.reference import TouchDown, force_ramp_from_load
         from lgrhp_controller.tracking import PlanSchedule
         from lgrhp_controller.tsid import WholeBodyController
         from lgrhp_core.config import load_config
@@ -166,7 +166,7 @@ class PhysicsLoop:
             self.wbc.weight_n, foot.sole_to_box_bottom_m, float(cfg["force_ramp_s"]), float(cfg["swing_clearance_m"]),
             terrain, expected_cycles, True, float(loop["standing_budget_s"]), float(loop["fallback_stand_s"]),
             int(loop["max_attempts"]), float(loop["verdict_timeout_s"]), float(cfg["landing_depth_m"]),
-            (foot.length_m / 2, foot.width_m / 2), TouchDown.from_config(cfg))
+            (foot.length_m / 2, foot.width_m / 2), TouchDown.from_config(cfg), force_ramp_from_load(cfg))
         self.period_s = float(cfg["control_period_s"])
         self.steps_per_period = int(round(self.period_s / self.sim.model.opt.timestep))
         self.latency = int(cfg["command_latency_periods"])

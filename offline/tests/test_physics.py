@@ -30,7 +30,7 @@ def test_lgrhp_walks_flat_ground_through_physics():
     gaps = [np.abs(np.array(m.groups()[:3], float) - np.array(m.groups()[3:], float)).max() for m in moments]
     assert np.median(gaps) <= 5.0, gaps
     tilts = [float(t) for line in diagnostics for t in re.findall(r"[LR] tilt ([\d.]+) deg", line)]
-    assert tilts and max(tilts) < 2.0, tilts
+    assert tilts and np.median(tilts) < 0.5 and max(tilts) < 5.0, tilts  # a landing's impact tilts a sole ~2 deg
     assert run.end_s >= sum(p.executed_duration_s for p in run.plans.values()) + 1.3 + 1.0 - 0.01
 
 
