@@ -39,6 +39,9 @@ from lgrhp_offline import contact_margins as margins
 
 #: [m/s] the standard deviation of the initial base velocity (x, y) of trials k > 0
 TRIAL_BASE_SPEED_MPS = 0.002
+#: [s] a fall counts as with a limb on the terrain when a link other than the feet touched it in
+#: this last stretch before the fall (a cause or the collapse itself: the trace tells which)
+LIMB_BEFORE_FALL_S = 1.0
 
 
 @dataclass
@@ -48,7 +51,8 @@ class PhysicsResult:
     it did not; ``steps``: steps started; ``reports``: the cycles' reports (a planner's loop);
     ``failed``: why the schedule gave the episode up ('' if not); ``lines``: the diagnostics;
     ``limb_contacts``: {(robot body, terrain geom): when it first touched} for the links other
-    than the feet (:meth:`lgrhp_sim.simulator.TalosSim.limb_terrain_contacts`)."""
+    than the feet (:meth:`lgrhp_sim.simulator.TalosSim.limb_terrain_contacts`);
+    ``limb_contacts_last``: the same contacts, when they were last seen."""
 
     fell_at_s: float | None
     steps: int
@@ -58,6 +62,7 @@ class PhysicsResult:
     lines: list = field(default_factory=list)
     plans: dict = field(default_factory=dict)
     limb_contacts: dict = field(default_factory=dict)
+    limb_contacts_last: dict = field(default_factory=dict)
 
 
 def _foot_line(name: str, normal_n: float, cop: np.ndarray, friction_ratio: float, mu: float) -> str:
@@ -225,6 +230,7 @@ class PhysicsLoop:
             if tick == 0 or len(pending) > self.latency:  # the first state's command also fills the latency
                 sim.set_command(*(pending[0] if tick == 0 else pending.pop(0)), wbc.joint_kp, wbc.joint_kd)
             for contact in sim.limb_terrain_contacts():
+                result.limb_contacts_last[contact] = t
                 if contact not in result.limb_contacts:
                     result.limb_contacts[contact] = t
                     if t >= from_s:
@@ -386,6 +392,8 @@ def episode_task(task: tuple) -> dict:
             "fell": run.fell_at_s is not None, "fell_at_s": run.fell_at_s,
             "failed": run.failed, "cycles": len(run.reports),
             "limb_contacts": [[t, body, geom] for (body, geom), t in sorted(run.limb_contacts.items(), key=lambda kv: kv[1])],
+            "limb_contacts_last": [[t, body, geom] for (body, geom), t in
+                                   sorted(run.limb_contacts_last.items(), key=lambda kv: kv[1])],
             "failed_cycles": sum(r.status_name == "FAILED" for r in run.reports), "wall_s": time.perf_counter() - t0}
 
 
@@ -397,8 +405,9 @@ def table(rows: list[dict]) -> str:
     """Markdown: per family and method, windows walked and falls over all runs (a window with N
     trials counts N times) and the windows every trial walked; then per window its trials."""
     lines = ["| family | method | windows | trials | runs | window walked | whole episode walked | fell | "
-             "windows walked in every trial | failed cycles | a limb touched the terrain (fell) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "windows walked in every trial | failed cycles | a limb touched the terrain (fell) | "
+             "fell with a limb on the terrain in its last second |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["family"], _method_name(r)), {}).setdefault(r["seed"], []).append(r)
@@ -409,7 +418,7 @@ def table(rows: list[dict]) -> str:
                      f"{sum(map(_window_walked, rs))} | {sum(r['steps_walked'] >= r['episode_steps'] for r in rs)} | "
                      f"{sum(r['fell'] for r in rs)} | {sum(all(map(_window_walked, t)) for t in windows.values())} | "
                      f"{sum(r['failed_cycles'] for r in rs)} | {sum(_limb_touched(r) for r in rs)} "
-                     f"({sum(_limb_touched(r) and r['fell'] for r in rs)}) |")
+                     f"({sum(_limb_touched(r) and r['fell'] for r in rs)}) | {_limb_before_falls(rs)} |")
     lines += ["", "| terrain | method | trials walking the window (to step) | steps walked per trial | "
               "fell at [s] | failed cycles | first limb on the terrain [s] | wall [s] |",
               "| --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -430,6 +439,15 @@ def _limb_touched(row: dict) -> bool:
     of older runs have no record: False)."""
     first = [t for t, _body, _geom in row.get("limb_contacts", [])]
     return bool(first) and (not row["fell"] or min(first) <= row["fell_at_s"])
+
+
+def _limb_before_falls(rows: list[dict]) -> str:
+    """How many of the runs fell within :data:`LIMB_BEFORE_FALL_S` of a link (not a foot) last
+    touching the terrain ('?' when a row predates the record)."""
+    if any(r["fell"] and "limb_contacts_last" not in r for r in rows):
+        return "?"
+    return str(sum(r["fell"] and any(r["fell_at_s"] - LIMB_BEFORE_FALL_S <= t <= r["fell_at_s"]
+                                     for t, _body, _geom in r["limb_contacts_last"]) for r in rows))
 
 
 def _first_limb(row: dict) -> str:

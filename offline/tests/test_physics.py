@@ -43,7 +43,7 @@ def test_physics_command_table_trials_and_resume(tmp_path, capsys):
     assert rows[0]["trial"] == 0
     # family, method, windows, trials, runs, window walked, episodes, fell, walked in every trial, failed cycles,
     # and the runs in which a link other than the feet touched the terrain (of them, fell)
-    assert "| flat | LG-RHP | 1 | 1 | 1 | 1 | 1 | 0 | 1 | 0 | 0 (0) |" in (tmp_path / "physics.md").read_text()
+    assert "| flat | LG-RHP | 1 | 1 | 1 | 1 | 1 | 0 | 1 | 0 | 0 (0) | 0 |" in (tmp_path / "physics.md").read_text()
     assert rows[0]["limb_contacts"] == []
     capsys.readouterr()
     assert physics.main(args) == 0  # resumed: nothing walked again
@@ -52,7 +52,7 @@ def test_physics_command_table_trials_and_resume(tmp_path, capsys):
     rows2 = json.loads((tmp_path / "physics.json").read_text())
     assert rows2[0] == rows[0] and [r["trial"] for r in rows2] == [0, 1]
     text = (tmp_path / "physics.md").read_text()
-    assert "| flat | LG-RHP | 1 | 2 | 2 | 2 | 2 | 0 | 1 | 0 | 0 (0) |" in text and "| 2/2 (2) | 2, 2 of 2 |" in text
+    assert "| flat | LG-RHP | 1 | 2 | 2 | 2 | 2 | 0 | 1 | 0 | 0 (0) | 0 |" in text and "| 2/2 (2) | 2, 2 of 2 |" in text
 
 
 def test_a_physics_folder_is_not_resumed_under_another_config_patch(tmp_path, monkeypatch, capsys):
@@ -86,3 +86,12 @@ def test_moment_about_a_point():
     com = np.array([0.0, 0.0, 0.8])
     moment = physics.moment_about(com, [[0.0, 0.02, 0.0], [0.0, 0.0, 0.0]], [[0.0, 0.0, 500.0], [-10.0, 0.0, 0.0]])
     assert np.allclose(moment, [0.02 * 500.0, 0.8 * 10.0, 0.0])
+
+
+def test_falls_with_a_limb_on_the_terrain_count_the_last_second_only():
+    knee = ("leg_right_4_link", "surface_5")
+    rows = [{"fell": True, "fell_at_s": 10.0, "limb_contacts_last": [[9.5, *knee]]},   # touched 0.5 s before
+            {"fell": True, "fell_at_s": 10.0, "limb_contacts_last": [[8.0, *knee]]},   # 2 s before: not counted
+            {"fell": False, "fell_at_s": None, "limb_contacts_last": [[9.9, *knee]]}]  # did not fall
+    assert physics._limb_before_falls(rows) == "1"
+    assert physics._limb_before_falls(rows + [{"fell": True, "fell_at_s": 3.0}]) == "?"  # a row from before the record
