@@ -254,6 +254,25 @@ class Terrain:
             best = np.where(inside, np.maximum(best, z), best)
         return float(best.max())
 
+    def edge_rises_m(self, surface_id: int, probe_m: float = 0.02, samples: int = 5) -> np.ndarray:
+        """(4,) [m] per edge of the surface (row i: edge v_i -> v_{i+1}, as :meth:`ContactSurface.
+        edge_halfspaces`) how far the terrain just beyond it (``probe_m`` outside, at ``samples``
+        points along the edge) rises above the edge: 0 where it is lower or there is no surface.
+        A foot near an edge whose neighbour rises puts its shin over that neighbour's wall."""
+        cache = self.__dict__.setdefault("_edge_rises", {})
+        if surface_id not in cache:
+            surf = self.surfaces[surface_id]
+            out_w, _ = surf.edge_halfspaces()
+            rises = np.zeros(4)
+            for i in range(4):
+                a, b = surf.vertices_w[i], surf.vertices_w[(i + 1) % 4]
+                out_xy = out_w[i, :2] / np.linalg.norm(out_w[i, :2])
+                for frac in np.linspace(0.05, 0.95, samples):  # not the corners: their neighbours are diagonal
+                    point = a + frac * (b - a)
+                    rises[i] = max(rises[i], self.max_height_m(point[:2] + probe_m * out_xy) - point[2])
+            cache[surface_id] = rises
+        return cache[surface_id].copy()
+
     def step_surface(self, step: int) -> tuple[int, ContactSurface]:
         """(foot, surface) of step ``step`` (1-based: step 1 is the first step taken)."""
         foot, sid = self.sequence[step + 1]

@@ -169,3 +169,17 @@ def test_downhill_direction_seen_from_the_foot(foot):
         assert got == direction, (axis_angle, got_azimuth)
         if azimuth is not None:
             assert got_azimuth == pytest.approx(azimuth, abs=1e-9)
+
+
+def test_edge_rises_measure_how_far_the_neighbour_beyond_each_edge_rises():
+    """A flat patch with a patch 10 cm higher ahead of it (and one 5 cm lower to its left): its
+    front edge rises 0.10, the others 0; from the higher patch, nothing rises."""
+    low = SQUARE
+    ahead = SQUARE + [1.0, 0.0, 0.1]
+    left = SQUARE + [0.0, 1.0, -0.05]
+    terrain = Terrain([ContactSurface(low, 0), ContactSurface(ahead, 1), ContactSurface(left, 2)],
+                      [(LEFT, 2), (RIGHT, 0), (LEFT, 1)])
+    # edges v_i -> v_{i+1} counter-clockwise: 0 rear-right (y = 0), 1 front (x = 1), 2 left (y = 1), 3 rear (x = 0)
+    np.testing.assert_allclose(terrain.edge_rises_m(0), [0.0, 0.1, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(terrain.edge_rises_m(1), [0.0, 0.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(terrain.edge_rises_m(2), [0.05, 0.0, 0.0, 0.0], atol=1e-9)  # the low patch is higher

@@ -198,6 +198,7 @@ def ground_truth_settings() -> dict:
     data set is made under one set of them."""
     from lgrhp_core.config import load_config
     from lgrhp_planner.to.formulation import com_height_settings
+    from lgrhp_planner.to.problem import edge_rise_settings
 
     cfg = load_config()
     contact, planner = cfg["contact"], cfg["planner"]
@@ -209,6 +210,7 @@ def ground_truth_settings() -> dict:
             "planner.com_polytope": str(planner.get("com_polytope", "inner")),
             "planner.com_polytope_slack_m": float(planner.get("com_polytope_slack_m", 0.0)),
             "planner.foot_edge_margin_m": float(planner["foot_edge_margin_m"]),
+            "planner.edge_rise_margin": edge_rise_settings(planner),
             "planner.double_support_s": [float(v) for v in planner["double_support_s"]],
             "planner.swing_s": [float(v) for v in planner["swing_s"]]}
 
@@ -217,6 +219,7 @@ def ground_truth_settings() -> dict:
 SETTINGS_BEFORE_RECORDED = {"contact.friction_coefficient": 0.3, "contact.cop_margin_m": 0.0,
                             "contact.friction_use_max": 1.0, "planner.com_polytope": "inner",
                             "planner.com_polytope_slack_m": 0.0, "planner.foot_edge_margin_m": 0.0,
+                            "planner.edge_rise_margin": {"per_rise": 0.0, "max_m": 0.0},
                             "planner.com_height": "off", "planner.double_support_s": [0.05, 0.5],
                             "planner.swing_s": [0.7, 1.2]}
 

@@ -32,7 +32,7 @@ from lgrhp_core.plan import Plan
 from lgrhp_core.stance import initial_start  # noqa: F401  (re-exported: the offline cycle 0)
 from lgrhp_core.terrain import Terrain
 from lgrhp_planner.to.formulation import CompiledTO, Formulation, SolveResult
-from lgrhp_planner.to.problem import CycleProblem
+from lgrhp_planner.to.problem import CycleProblem, edge_rise_margins
 
 # An objective provider answers a cycle start with (objective or None, oracle time [s]);
 # None means no objective could be had (e.g. the oracle rejected the input).
@@ -86,11 +86,12 @@ class RhpLoop:
         if len(start.next_surface_ids) < steps:
             raise IndexError(f"terrain {terrain.name} has {len(start.next_surface_ids)} surfaces left, the horizon needs {steps}")
         goal = np.r_[start.goal_com_pos_w, np.zeros(6)]
+        landings = start.next_surface_ids[:steps]
         return CycleProblem(
             x0=start.x0, foot_pos_w=start.foot_pos_w,
             foot_surfaces={f: terrain.surface(s) for f, s in start.foot_surface_ids.items()},
-            swing_foot=start.swing_foot, step_surfaces=[terrain.surface(s) for s in start.next_surface_ids[:steps]],
-            goal_state=goal, objective=objective)
+            swing_foot=start.swing_foot, step_surfaces=[terrain.surface(s) for s in landings],
+            goal_state=goal, objective=objective, step_edge_margins_m=edge_rise_margins(terrain, landings))
 
     def run_cycle(self, terrain: Terrain, start: CycleStart, warm: SolveResult | None,
                   time_left: Callable[[], float] | None = None,

@@ -125,3 +125,44 @@ def test_a_bad_com_height_setting_is_refused_naming_its_key(given, named):
 
     with pytest.raises(ConfigError, match=named):
         com_height_settings({"com_height": given})
+
+
+def test_a_rising_neighbour_keeps_the_landing_foot_further_from_that_edge(baseline1_to, monkeypatch):
+    """planner.edge_rise_margin: the first landing's patch shortened to 0.35 m (its front edge
+    binds the step) with a patch 12 cm higher right ahead of it; the landing foot's corners stay
+    foot_edge_margin_m behind that front edge, and min(max_m, per_rise x rise) further with it."""
+    from lgrhp_core.terrain import ContactSurface, Terrain
+
+    base = generate_terrain("CS1", 0)
+    landing_sid, ahead_sid = base.sequence[2][1], base.sequence[4][1]  # the same foot's next patch is ahead
+    v = base.surfaces[landing_sid].vertices_w
+    (x0, y0), (y1, z) = v[:, :2].min(axis=0), (v[:, 1].max(), base.surfaces[landing_sid].centre_w[2])
+    x1, x2 = x0 + 0.35, base.surfaces[ahead_sid].vertices_w[:, 0].max()
+
+    def flat(xa, xb, height, sid):  # counter-clockwise from above: edge 1 is the front (x = xb)
+        return ContactSurface(np.array([[xa, y0, height], [xb, y0, height], [xb, y1, height], [xa, y1, height]]), sid)
+
+    surfaces = list(base.surfaces)
+    surfaces[landing_sid], surfaces[ahead_sid] = flat(x0, x1, z, landing_sid), flat(x1, x2, z + 0.12, ahead_sid)
+    terrain = Terrain(surfaces, base.sequence, base.goal_com_pos_w, "rising", "CS1", 0, base.episode_steps)
+    assert terrain.edge_rises_m(landing_sid)[1] == pytest.approx(0.12)  # the front edge
+    a, b = terrain.surface(landing_sid).edge_halfspaces()
+    settings, edge_margin = {"per_rise": 0.5, "max_m": 0.05}, 0.03
+    extra = min(settings["max_m"], settings["per_rise"] * 0.12)
+
+    def landing_clearance(patch: dict) -> float:
+        def solve():
+            loop = RhpLoop(baseline1_to.form, online=False, compiled=baseline1_to)
+            _, result = loop.run_cycle(terrain, initial_start(terrain), None)
+            assert result.converged and violations(check_plan(result.plan, terrain)) == {}
+            return result.plan
+        plan = under_config_patch(monkeypatch, patch, solve)
+        slot = slice(0, 4) if plan.swing_foot == 0 else slice(4, 8)
+        corners = plan.contact_pos_w[plan.executed_end_knot, slot]
+        return float((b[1] - corners @ a[1]).min())
+
+    common = {"contact": {"cop_margin_m": 0.0}, "planner": {"foot_edge_margin_m": edge_margin}}
+    plain = landing_clearance(common)
+    kept = landing_clearance({**common, "planner": {**common["planner"], "edge_rise_margin": settings}})
+    # without it the toe goes to the plain margin (the step wants the whole patch); with it, no nearer than the sum
+    assert plain == pytest.approx(edge_margin, abs=2e-3) and kept >= edge_margin + extra - 1e-4, (plain, kept)

@@ -61,6 +61,11 @@ planner:
   step_reach_m: {x: [-0.5, 0.7], y: [-0.45, -0.13], z: [-0.3, 0.3]}
   foot_edge_margin_m: 0.03             # how far the foot corners stay inside patch edges: clear of a
                                        # neighbouring patch's wall (closed loop; the data set was made with 0)
+  # more of it at an edge whose neighbour rises (Terrain.edge_rises_m): min(max_m, per_rise x the rise),
+  # because the shin's collision hull (it reaches 15 cm outside the leg's axis near the ankle) leans over
+  # the higher patch's wall as the CoM passes the stance foot (the baseline's CS1 falls 24, 29 and 64
+  # began with the stance shin on the patch ahead, the toe 3 cm from a 10 cm rise). 0: off
+  edge_rise_margin: {per_rise: 0.0, max_m: 0.0}
   local_objective_weight: 1.0e4
   goal_weight: 1.0
   # LG-RHP with the next-step check (lgrhp_planner.lookahead, ./lgrhp evaluate --methods

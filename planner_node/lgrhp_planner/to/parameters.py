@@ -65,6 +65,8 @@ def parameter_vector(to, problem: CycleProblem) -> np.ndarray:
     ea, eb = [], []
     for s in range(sch.num_steps):
         a, bb = surfaces[sch.landing_foothold(s)].edge_halfspaces()
+        if problem.step_edge_margins_m is not None:  # edges whose neighbour rises: the corners stay further in
+            bb = bb - np.asarray(problem.step_edge_margins_m[s], dtype=float)
         ea.append(a.ravel(order="F"))
         eb.append(bb)
     values["edge_a"] = np.column_stack(ea).ravel(order="F")

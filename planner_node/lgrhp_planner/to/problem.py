@@ -28,6 +28,9 @@ class CycleProblem:
     step_surfaces: list[ContactSurface]
     goal_state: np.ndarray = field(default_factory=lambda: np.zeros(9))
     objective: LocalObjective | None = None
+    # per step (4,) [m]: how much further than planner.foot_edge_margin_m the landing foot's corners
+    # stay from each edge of its surface (planner.edge_rise_margin); None: no more
+    step_edge_margins_m: list[np.ndarray] | None = None
 
     def foot_of_step(self, step: int) -> int:
         return self.swing_foot if step % 2 == 0 else (RIGHT if self.swing_foot == LEFT else LEFT)
@@ -39,3 +42,23 @@ class CycleProblem:
         for foot, p in self.foot_pos_w.items():
             if not np.all(np.isfinite(p)):
                 raise ValueError(f"foot {foot} position is not finite: {p}")
+
+
+def edge_rise_settings(planner_cfg: dict) -> dict:
+    """``planner.edge_rise_margin`` as {per_rise, max_m} (floats; absent: off)."""
+    raw = planner_cfg.get("edge_rise_margin", {})
+    settings = {"per_rise": float(raw.get("per_rise", 0.0)), "max_m": float(raw.get("max_m", 0.0))}
+    if settings["per_rise"] < 0.0 or settings["max_m"] < 0.0:
+        raise ValueError(f"planner.edge_rise_margin = {raw} must not be negative")
+    return settings
+
+
+def edge_rise_margins(terrain, surface_ids) -> list[np.ndarray] | None:
+    """Per landing surface (4,) [m] the extra edge margin of ``planner.edge_rise_margin``: at each
+    edge min(max_m, per_rise x how far the neighbour beyond it rises); None when it is off."""
+    from lgrhp_core.config import load_config
+
+    settings = edge_rise_settings(load_config()["planner"])
+    if settings["per_rise"] == 0.0 or settings["max_m"] == 0.0:
+        return None
+    return [np.minimum(settings["max_m"], settings["per_rise"] * terrain.edge_rises_m(s)) for s in surface_ids]
