@@ -55,7 +55,7 @@ class TouchDown:
 def force_ramp_from_load(controller_cfg: dict) -> bool:
     """``controller.force_ramp_from``: ``load`` (True; a foot's force bound ramps between zero and
     the plan's load on it) or ``bound`` (between zero and the QP's bound, 2 x the weight)."""
-    choice = controller_cfg.get("force_ramp_from", "load")
+    choice = controller_cfg.get("force_ramp_from", "bound")
     if choice not in ("load", "bound"):
         raise ConfigError(f"controller.force_ramp_from = {choice!r} is neither 'load' nor 'bound'")
     return choice == "load"
@@ -182,7 +182,7 @@ class PlanReference:
     def __init__(self, plan: Plan, cycle: int, start_time_s: float, lift_off_sole_w: dict, sole_height_m: float,
                  weight_n: float, ramp_s: float, clearance_m: float, landing_depth_m: float = 0.0,
                  terrain=None, foot_half_size_m: tuple[float, float] = (0.105, 0.065),
-                 touch_down: TouchDown = TouchDown(), ramp_from_load: bool = True) -> None:
+                 touch_down: TouchDown = TouchDown(), ramp_from_load: bool = False) -> None:
         self.plan, self.cycle, self.t0 = plan, cycle, float(start_time_s)
         self.ramp_from_load = ramp_from_load
         self.touch_down = touch_down
@@ -299,10 +299,10 @@ class PlanReference:
         return feet
 
     def _ramp_start_n(self, corner_forces_w: np.ndarray, rot: np.ndarray) -> float:
-        """Where a foot's force bound ramps from [N]: the plan's normal load on the foot now
-        (``ramp_from_load``), so that a foot's load goes to zero over the whole ramp, or the QP's
-        bound of 2 x the weight (then the bound only bites in the ramp's last few ms, and a
-        lifting foot's 400 N moved to the other foot within 10 ms: CS2 seed 59)."""
+        """Where a foot's force bound ramps from [N]: the QP's bound of 2 x the weight (the bound
+        bites only in the ramp's last ~10 ms), or with ``ramp_from_load`` the plan's normal load on
+        the foot now (its load leaves over the whole ramp: tried, more falls, because the load
+        moved early to the other foot makes a moment about the CoM the plan did not ask for)."""
         full = 2.0 * self.weight_n
         if not self.ramp_from_load:
             return full

@@ -87,7 +87,7 @@ class PlanSchedule:
     landing_depth_m: float = 0.0
     foot_half_size_m: tuple[float, float] = (0.105, 0.065)
     touch_down: TouchDown = field(default_factory=TouchDown)
-    force_ramp_from_load: bool = True    # controller.force_ramp_from: load (True) or bound
+    force_ramp_from_load: bool = False   # controller.force_ramp_from: load (True) or bound
     current: PlanReference | None = None
     next_cycle: int = 0
     boundary_s: float | None = None      # when the next cycle's step is due (its deadline)

@@ -78,17 +78,17 @@ def test_plan_reference_follows_the_plan(flat_plan, wbc):
     t_lift = 10.0 + plan.phase_durations_s[0]
     t_land = t_lift + plan.phase_durations_s[1]
     swing = plan.swing_foot
-    # halfway through the pre-swing ramp: half the plan's load on the foot (controller.force_ramp_from
-    # load), or half the QP's bound of 2 x the weight (bound)
+    # halfway through the pre-swing ramp: half the QP's bound of 2 x the weight (controller.force_ramp_from
+    # bound), or half the plan's load on the foot (load)
+    assert ref.at(t_lift - 0.5 * 0.05).feet[swing].max_normal_force_n == pytest.approx(wbc.weight_n, rel=1e-6)
+    ref = PlanReference(plan, 0, 10.0, soles, wbc.talos.foot.sole_to_box_bottom_m, wbc.weight_n, 0.05, 0.06,
+                        ramp_from_load=True)
     lifting = ref.at(t_lift - 0.5 * 0.05).feet[swing]
     load_n = float((lifting.corner_forces_w @ lifting.rot_w[:, 2]).sum())
     assert 50.0 < load_n < 0.9 * wbc.weight_n
     assert lifting.max_normal_force_n == pytest.approx(0.5 * load_n, rel=1e-6)
-    from_bound = PlanReference(plan, 0, 10.0, soles, wbc.talos.foot.sole_to_box_bottom_m, wbc.weight_n, 0.05, 0.06,
-                               ramp_from_load=False)
-    assert from_bound.at(t_lift - 0.5 * 0.05).feet[swing].max_normal_force_n == pytest.approx(wbc.weight_n, rel=1e-6)
-    # after touch-down the landing foot's bound rises from zero to the plan's load over the ramp,
-    # then is the QP's bound
+    # (load) after touch-down the landing foot's bound rises from zero to the plan's load over the
+    # ramp, then is the QP's bound
     landing = ref.at(t_land + 0.01).feet[swing]
     landed_load_n = float((landing.corner_forces_w @ landing.rot_w[:, 2]).sum())
     assert landing.max_normal_force_n == pytest.approx(0.2 * max(landed_load_n, 0.0), rel=1e-6, abs=1e-9)
@@ -192,7 +192,7 @@ def test_a_late_landing_foot_keeps_coming_down_and_is_loaded_when_it_meets_the_s
     soles = wbc.sole_poses(wbc.talos.q_reference)
     wait = TouchDown(max_wait_s=0.1, gap_m=0.005, descent_speed_mps=0.1)
     refs = {name: PlanReference(flat_plan, 0, 0.0, soles, 0.003, wbc.weight_n, 0.05, 0.06, landing_depth_m=0.01,
-                                touch_down=td, ramp_from_load=False) for name, td in (("wait", wait), ("plain", TouchDown()))}
+                                touch_down=td) for name, td in (("wait", wait), ("plain", TouchDown()))}
     swing = refs["wait"].swing_foot
     t_land = float(sum(flat_plan.phase_durations_s[:2]))
     land_pos, land_rot = refs["wait"].landing

@@ -182,10 +182,11 @@ controller:
   # along the large slope is what standing on it takes; benchmarks/physics/README.md)
   friction_pyramid: world
   force_ramp_s: 0.05                   # contact force bound ramps to/from zero when a foot lifts off / lands
-  # where the ramp starts (ends): load, the plan's normal load on the foot (its load leaves it over the
-  # whole ramp), or bound, the QP's 2 x weight (the bound bit only in the last ~10 ms: a lifting foot's
-  # 400 N moved to the other foot in 8 ms, whose CoP went to the sole's edge; CS2 seed 59)
-  force_ramp_from: load
+  # where the ramp starts (ends): bound, the QP's 2 x weight (the bound bites only in the last ~10 ms: a
+  # lifting foot's 400 N moves to the other foot in 8 ms), or load, the plan's normal load on the foot (it
+  # leaves over the whole ramp). load, tried: CS2 20 x 2 in physics 35/40 windows and 6 falls against 38
+  # and 2, the baseline's CS1 8/20 against 12 (benchmarks/physics/README.md)
+  force_ramp_from: bound
   min_normal_force_n: 0.0
   # the QP's matrices: compiled (C, built once into ~/.cache/lgrhp by ./lgrhp setup) or interpreted
   # (CasADi's SX virtual machine, ~10x slower; also what runs when no C compiler is found)
