@@ -64,7 +64,9 @@ planner:
   # more of it at an edge whose neighbour rises (Terrain.edge_rises_m): min(max_m, per_rise x the rise),
   # because the shin's collision hull (it reaches 15 cm outside the leg's axis near the ankle) leans over
   # the higher patch's wall as the CoM passes the stance foot (the baseline's CS1 falls 24, 29 and 64
-  # began with the stance shin on the patch ahead, the toe 3 cm from a 10 cm rise). 0: off
+  # began with the stance shin on the patch ahead, the toe 3 cm from a 10 cm rise). 0: off. Tried, 0.5 and
+  # 0.06 m: the baseline's CS1 shin falls went, as many others came (12/20 walked either way), and LG-RHP's
+  # CS2 20 x 2 fell 11 times against 2 (benchmarks/physics/README.md)
   edge_rise_margin: {per_rise: 0.0, max_m: 0.0}
   local_objective_weight: 1.0e4
   goal_weight: 1.0
