@@ -100,6 +100,8 @@ class Controller(Node):
         self.wbc.log = self.get_logger().info
         self.wbc.prepare()  # the QP functions of all contact modes now, not in the walk's first ticks
         cfg = self.wbc.cfg
+        # the schedule's settings, read (and refused when wrong) at start-up, not at the first terrain
+        self.touch_down, self.force_ramp_from_load = TouchDown.from_config(cfg), force_ramp_from_load(cfg)
         # the loop's timing: the config's values unless set as parameters
         self.loop_cfg = {name: p[name] for name in cfg["loop"]}
         self.fall_com_error_m = float(cfg["fall_com_error_m"])
@@ -176,7 +178,7 @@ class Controller(Node):
             standing_budget_s=float(lc["standing_budget_s"]), fallback_stand_s=float(lc["fallback_stand_s"]),
             max_attempts=int(lc["max_attempts"]), verdict_timeout_s=float(lc["verdict_timeout_s"]),
             landing_depth_m=float(self.wbc.cfg["landing_depth_m"]), foot_half_size_m=(foot.length_m / 2, foot.width_m / 2),
-            touch_down=TouchDown.from_config(self.wbc.cfg), force_ramp_from_load=force_ramp_from_load(self.wbc.cfg))
+            touch_down=self.touch_down, force_ramp_from_load=self.force_ramp_from_load)
 
     def on_plan(self, msg) -> None:
         if self.schedule is None:
